@@ -1,0 +1,4 @@
+//! scanbench: ties the simulator and the detectors together: labellers, experiments, scoring,
+//! KPIs and the `scanbench` command line.
+
+pub mod cli;

@@ -1,0 +1,7 @@
+//! The simulated world: scenes, agents and LIDAR sensors with exact per-beam ground truth.
+//!
+//! `sim` knows nothing of detectors. It produces [`scanbench_types::LaserScan`]s for robots and
+//! [`scanbench_types::ScanTruth`] for labellers and scoring.
+
+pub mod cast;
+pub mod plane;

@@ -1,0 +1,1 @@
+//! End-to-end tests across crates: one integration-test binary with a module per concern.
