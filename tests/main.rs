@@ -1,1 +1,4 @@
 //! End-to-end tests across crates: one integration-test binary with a module per concern.
+
+mod score;
+mod world;

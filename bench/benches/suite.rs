@@ -2,6 +2,11 @@
 //! (`mod raycast;` …), each exporting `pub fn group(c: &mut Criterion)`, all listed in
 //! `criterion_group!` below.
 
-fn main() {
-    // Groups are registered here as their modules land.
-}
+mod cnn;
+mod generate;
+mod raycast;
+
+use criterion::{criterion_group, criterion_main};
+
+criterion_group!(benches, raycast::group, cnn::group, generate::group);
+criterion_main!(benches);

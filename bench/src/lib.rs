@@ -2,3 +2,6 @@
 //! KPIs and the `scanbench` command line.
 
 pub mod cli;
+pub mod generate;
+pub mod label;
+pub mod score;

@@ -13,9 +13,25 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     // One variant per subcommand, each forwarding to `scanbench::cli::<name>::run`.
+    /// Score a tracker's output against ground truth (MOTChallenge-style point files).
+    Score(scanbench::cli::score::ScoreArgs),
+    /// Cast one LIDAR scan of a scene; print a summary, write it with per-beam labels.
+    Scan(scanbench::cli::scan::ScanArgs),
+    /// Draw a scene, the robot, its beams and the hits coloured by label to a PNG.
+    Render(scanbench::cli::render::RenderArgs),
+    /// Generate a synthetic dataset from a recipe (CSV recordings + manifest).
+    Generate(scanbench::cli::generate::GenerateArgs),
+    /// Join `generate --shard` outputs into the dataset one run would have written.
+    Merge(scanbench::cli::generate::MergeArgs),
 }
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
-    match cli.command {}
+    match cli.command {
+        Command::Score(args) => scanbench::cli::score::run(args),
+        Command::Scan(args) => scanbench::cli::scan::run(args),
+        Command::Render(args) => scanbench::cli::render::run(args),
+        Command::Generate(args) => scanbench::cli::generate::run(args),
+        Command::Merge(args) => scanbench::cli::generate::run_merge(args),
+    }
 }

@@ -5,3 +5,4 @@
 //! truth, so the same code runs on real recordings.
 
 pub mod nn;
+pub mod petra;

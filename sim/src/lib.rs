@@ -3,5 +3,11 @@
 //! `sim` knows nothing of detectors. It produces [`scanbench_types::LaserScan`]s for robots and
 //! [`scanbench_types::ScanTruth`] for labellers and scoring.
 
+pub mod agents;
 pub mod cast;
+pub mod lidar;
 pub mod plane;
+pub mod record;
+pub mod scenario;
+pub mod scene;
+pub mod world;

@@ -15,6 +15,7 @@
 //! assert!((p_in_world.x - 1.0).abs() < 1e-12 && (p_in_world.y - 3.0).abs() < 1e-12);
 //! ```
 
+pub mod assign;
 mod geom;
 mod scan;
 mod track;

@@ -48,12 +48,14 @@ impl LaserScan {
     /// The valid returns as points in the laser frame: `(beam index, point)` for every range
     /// that is finite and within `[range_min, range_max]`.
     pub fn points(&self) -> impl Iterator<Item = (usize, Point2)> + '_ {
-        self.ranges.iter().enumerate().filter_map(|(i, &r)| {
-            (r.is_finite() && r >= self.range_min && r <= self.range_max).then(|| {
+        self.ranges
+            .iter()
+            .enumerate()
+            .filter(|&(_, &r)| r.is_finite() && r >= self.range_min && r <= self.range_max)
+            .map(|(i, &r)| {
                 let a = self.beam_angle(i);
                 (i, Point2::new(r as f64 * a.cos(), r as f64 * a.sin()))
             })
-        })
     }
 }
 

@@ -1,1 +1,5 @@
 //! Subcommands of the `scanbench` binary, one module each, so `main.rs` stays a dispatcher.
+pub mod generate;
+pub mod render;
+pub mod scan;
+pub mod score;

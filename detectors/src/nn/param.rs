@@ -62,4 +62,9 @@ pub trait Network: Trainable {
     fn backward(&mut self, grad_logits: &crate::nn::Nhwc);
     /// Inference-only forward pass (no cache kept for backward).
     fn forward(&mut self, input: &crate::nn::Nhwc) -> crate::nn::Nhwc;
+    /// The `[h, w, c]` of one input image this network accepts, when it accepts only one
+    /// shape; the trainer checks datasets against it before training (default: unknown).
+    fn input_shape(&self) -> Option<[usize; 3]> {
+        None
+    }
 }

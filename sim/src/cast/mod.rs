@@ -3,6 +3,10 @@
 //! Every caster implements [`Caster`] over the same [`BeamTable`], so the reference casters and
 //! the fast one are compared beam for beam on identical geometry.
 
+pub mod fast;
+pub mod rapier;
+pub mod reference;
+
 use crate::plane::MaterialId;
 use scanbench_types::{HitKind, Pose2};
 

@@ -1,0 +1,196 @@
+//! Group `raycast`: whole-scan ray casting, reference vs rapier vs fast, on every builtin scene ×
+//! sensor preset (noise-free, with labels), plus the full noisy scan through [`Lidar`].
+//!
+//! Names: `raycast/<preset>_<beams>/<scene>[_8legs]/<caster>`; throughput is beams per scan, so
+//! criterion's element rate is beams/s and the time is per scan. Each iteration casts from the
+//! next of a fixed cycle of sensor poses (the scene's robot mounts with its sensor mount, then
+//! seeded poses on free floor), so no caster profits from an unchanged pose. Single-threaded.
+//! The headline case is `urg_04lx_682/leon_home_apartment_8legs/fast` (target 4 µs per scan)
+//! and `.../fast_noisy_scan` (target 10 µs); results go to `results/perf/raycast.md`.
+
+use criterion::{Criterion, Throughput};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+use scanbench_sim::cast::fast::FastCaster;
+use scanbench_sim::cast::rapier::RapierCaster;
+use scanbench_sim::cast::reference::ReferenceCaster;
+use scanbench_sim::cast::{CastHit, Caster};
+use scanbench_sim::lidar::{Lidar, LidarConfig, ScanBuffers};
+use scanbench_sim::plane::{Disc, PlanarScene};
+use scanbench_sim::scene::Scene;
+use scanbench_sim::world::World;
+use scanbench_types::{HitKind, Point2, Pose2};
+use std::f64::consts::PI;
+use std::hint::black_box;
+
+/// Sensor poses per case, cycled through by the iterations.
+const POSES: usize = 16;
+
+/// One scene as the casters see it.
+struct Case {
+    name: String,
+    scene: Scene,
+    world: World,
+    planar: PlanarScene,
+    height_m: f64,
+    poses: Vec<Pose2>,
+}
+
+/// Four people, two 6 cm leg discs each, standing in the scene's spawn areas.
+fn add_legs(world: &mut World, scene: &Scene) {
+    let material = scene.material_id("cloth").unwrap_or(0);
+    for person in 0..4u32 {
+        let Some(area) = scene.spawn_areas.get(person as usize % scene.spawn_areas.len().max(1))
+        else {
+            return;
+        };
+        let n = area.polygon.len() as f64;
+        let centre = area.polygon.iter().fold(Point2::new(0.0, 0.0), |c, &p| c + p * (1.0 / n));
+        let centre = centre + Point2::new(0.3 * f64::from(person), 0.2 * f64::from(person));
+        for (label, dx) in
+            [(HitKind::LeftLeg { person }, -0.1), (HitKind::RightLeg { person }, 0.1)]
+        {
+            let id = world.add_disc(label, 0.06, 0.0, 0.9, material).expect("valid leg");
+            world
+                .set_mover_pose(id, Pose2::new(centre.x + dx, centre.y, 0.0))
+                .expect("finite pose");
+        }
+    }
+}
+
+/// Signed crossings of the +x ray from `p` by one-sided edges: non-zero inside an outline.
+fn winding_number(planar: &PlanarScene, p: Point2) -> i32 {
+    let crossing = |(a, b): (Point2, Point2)| {
+        let left = a.cross(b) > 0.0;
+        i32::from(a.y <= 0.0 && b.y > 0.0 && left) - i32::from(b.y <= 0.0 && a.y > 0.0 && !left)
+    };
+    planar.segments.iter().filter(|s| !s.two_sided).map(|s| crossing((s.a - p, s.b - p))).sum()
+}
+
+fn case(name: &str, legs: bool) -> Case {
+    let scene = Scene::builtin(name).expect("builtin scene");
+    let mut world = World::new(&scene).expect("builtin world");
+    if legs {
+        add_legs(&mut world, &scene);
+    }
+    let mount = scene.sensor_mounts.first();
+    let height_m = mount.map_or(0.2, |m| m.height_m);
+    let sensor_in_base = mount.map_or(Pose2::IDENTITY, |m| m.pose_in_base);
+    let planar = world.planar_at(height_m);
+    let mut poses: Vec<Pose2> =
+        scene.robot_mounts.iter().map(|m| m.pose_in_world.compose(&sensor_in_base)).collect();
+    let mut rng = StdRng::seed_from_u64(0x00ca_57be);
+    let b = scene.bounds;
+    while poses.len() < POSES {
+        let p = Point2::new(rng.random_range(b.min.x..b.max.x), rng.random_range(b.min.y..b.max.y));
+        if winding_number(&planar, p) == 0 {
+            poses.push(Pose2::new(p.x, p.y, rng.random_range(-PI..PI)));
+        }
+    }
+    poses.truncate(POSES);
+    let name = if legs { format!("{name}_8legs") } else { name.to_string() };
+    Case { name, scene, world, planar, height_m, poses }
+}
+
+/// Benchmarks `caster` cycling through the case's poses.
+fn bench_caster(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    id: String,
+    caster: &mut dyn Caster,
+    lidar: &Lidar,
+    poses: &[Pose2],
+) {
+    let (beams, max_range_m) = (lidar.beam_table(), lidar.config().range_max_m);
+    let mut out: Vec<CastHit> = Vec::with_capacity(beams.len());
+    let mut k = 0;
+    g.bench_function(id, |b| {
+        b.iter(|| {
+            k = (k + 1) % poses.len();
+            caster.cast_scan(black_box(poses[k]), beams, max_range_m, &mut out);
+            black_box(&out);
+        })
+    });
+}
+
+/// The `raycast` criterion group.
+pub fn group(c: &mut Criterion) {
+    let mut cases: Vec<Case> = Scene::builtin_names().iter().map(|n| case(n, false)).collect();
+    cases.insert(1, case("leon_home_apartment", true));
+    let presets = [LidarConfig::urg_04lx(), LidarConfig::s3000(), LidarConfig::utm_30lx()];
+    let mut g = c.benchmark_group("raycast");
+    for cfg in presets {
+        let preset = format!("{}_{}", cfg.name.replace('-', "_"), cfg.beams);
+        let exact = Lidar::new(cfg.clone().without_noise()).expect("valid preset");
+        g.throughput(Throughput::Elements(cfg.beams as u64));
+        for case in &mut cases {
+            let prefix = format!("{preset}/{}", case.name);
+            let mut fast = FastCaster::with_scene(&case.planar);
+            bench_caster(&mut g, format!("{prefix}/fast"), &mut fast, &exact, &case.poses);
+            let mut rapier = RapierCaster::new(&mut case.world, case.height_m);
+            bench_caster(&mut g, format!("{prefix}/rapier"), &mut rapier, &exact, &case.poses);
+            let mut reference = ReferenceCaster::new(&case.planar);
+            bench_caster(
+                &mut g,
+                format!("{prefix}/reference"),
+                &mut reference,
+                &exact,
+                &case.poses,
+            );
+            if case.name.ends_with("_8legs") {
+                bench_moving_legs(&mut g, &prefix, case, &exact);
+                bench_noisy_scan(&mut g, &prefix, case, cfg.clone());
+            }
+        }
+    }
+    g.finish();
+}
+
+/// The fast caster when the legs move every scan: `set_scene` (segments unchanged, discs new)
+/// before each cast.
+fn bench_moving_legs(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    prefix: &str,
+    case: &Case,
+    lidar: &Lidar,
+) {
+    let (beams, max_range_m) = (lidar.beam_table(), lidar.config().range_max_m);
+    let mut fast = FastCaster::with_scene(&case.planar);
+    let mut scene = case.planar.clone();
+    let legs: Vec<Disc> = scene.discs.clone();
+    let mut out = Vec::with_capacity(beams.len());
+    let mut k = 0;
+    g.bench_function(format!("{prefix}/fast_moving_legs"), |b| {
+        b.iter(|| {
+            k = (k + 1) % case.poses.len();
+            let step = 0.01 * k as f64;
+            for (moved, leg) in scene.discs.iter_mut().zip(&legs) {
+                moved.center = leg.center + Point2::new(step, -step);
+            }
+            fast.set_scene(black_box(&scene));
+            fast.cast_scan(black_box(case.poses[k]), beams, max_range_m, &mut out);
+            black_box(&out);
+        })
+    });
+}
+
+/// The full scan with the preset's noise model: [`Lidar::scan_into`] through the fast caster.
+fn bench_noisy_scan(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    prefix: &str,
+    case: &Case,
+    cfg: LidarConfig,
+) {
+    let lidar = Lidar::new(cfg).expect("valid preset").with_materials(&case.scene.materials);
+    let mut fast = FastCaster::with_scene(&case.planar);
+    let mut rng = StdRng::seed_from_u64(7);
+    let mut buf = ScanBuffers::default();
+    let mut k = 0;
+    g.bench_function(format!("{prefix}/fast_noisy_scan"), |b| {
+        b.iter(|| {
+            k = (k + 1) % case.poses.len();
+            let stamp_s = 0.1 * k as f64;
+            lidar.scan_into(&mut fast, black_box(case.poses[k]), stamp_s, &mut rng, &mut buf);
+            black_box(&buf.scan);
+        })
+    });
+}

@@ -1,0 +1,151 @@
+//! Max pooling (any window `k × k`, any stride, no padding) and its exact gradient.
+//!
+//! The gradient of each window goes, whole, to its first maximum in row-major window order
+//! (TensorFlow's choice for ties); it is never scaled by `1/k²` (candle 0.11's max-pool
+//! backward is). Overlapping windows (stride < k, e.g. 3×3 stride 1) add their gradients.
+
+use super::error::{NnError, Result};
+use super::tensor::Nhwc;
+
+/// Window and stride of a max pooling.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PoolSpec {
+    /// Window size (square).
+    pub k: usize,
+    /// Stride (the U-Net's `k`, the pallet net's 1).
+    pub stride: usize,
+}
+
+impl PoolSpec {
+    /// Output size for an `h × w` input, or `None` if the window does not fit or is empty.
+    pub fn out_size(&self, h: usize, w: usize) -> Option<(usize, usize)> {
+        if self.k == 0 || self.stride == 0 || h < self.k || w < self.k {
+            return None;
+        }
+        Some(((h - self.k) / self.stride + 1, (w - self.k) / self.stride + 1))
+    }
+}
+
+/// One image: `out[y][x][c] = max over the window of input`. `out` is `ho * wo * c`.
+pub(crate) fn max_pool_image(
+    s: PoolSpec,
+    h: usize,
+    w: usize,
+    c: usize,
+    input: &[f32],
+    out: &mut [f32],
+) {
+    let Some((ho, wo)) = s.out_size(h, w) else { return };
+    debug_assert_eq!(out.len(), ho * wo * c);
+    for yo in 0..ho {
+        for xo in 0..wo {
+            let dst = &mut out[(yo * wo + xo) * c..][..c];
+            dst.iter_mut().for_each(|v| *v = f32::NEG_INFINITY);
+            for dy in 0..s.k {
+                let y = yo * s.stride + dy;
+                for dx in 0..s.k {
+                    let x = xo * s.stride + dx;
+                    let src = &input[(y * w + x) * c..][..c];
+                    for (d, &v) in dst.iter_mut().zip(src) {
+                        if v > *d {
+                            *d = v;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// One image: adds each window's output gradient to the first input equal to its maximum.
+/// `grad_in` must be zeroed (or hold gradients to add to).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn max_pool_backward_image(
+    s: PoolSpec,
+    h: usize,
+    w: usize,
+    c: usize,
+    input: &[f32],
+    out: &[f32],
+    grad_out: &[f32],
+    grad_in: &mut [f32],
+) {
+    let Some((ho, wo)) = s.out_size(h, w) else { return };
+    for yo in 0..ho {
+        for xo in 0..wo {
+            let base = (yo * wo + xo) * c;
+            for ch in 0..c {
+                let m = out[base + ch];
+                'win: for dy in 0..s.k {
+                    let y = yo * s.stride + dy;
+                    for dx in 0..s.k {
+                        let i = (y * w + xo * s.stride + dx) * c + ch;
+                        if input[i] == m {
+                            grad_in[i] += grad_out[base + ch];
+                            break 'win;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn out_dims(s: PoolSpec, t: &Nhwc) -> Result<(usize, usize)> {
+    s.out_size(t.h, t.w).ok_or_else(|| {
+        NnError::InvalidConfig(format!(
+            "max pool {}x{}/{} does not fit a {}x{} input",
+            s.k, s.k, s.stride, t.h, t.w
+        ))
+    })
+}
+
+/// Max pooling over a batch.
+pub fn max_pool(input: &Nhwc, s: PoolSpec) -> Result<Nhwc> {
+    let (ho, wo) = out_dims(s, input)?;
+    let mut out = Nhwc::zeros(input.n, ho, wo, input.c);
+    let (il, ol) = (input.h * input.w * input.c, ho * wo * input.c);
+    for n in 0..input.n {
+        max_pool_image(
+            s,
+            input.h,
+            input.w,
+            input.c,
+            &input.data[n * il..][..il],
+            &mut out.data[n * ol..][..ol],
+        );
+    }
+    Ok(out)
+}
+
+/// Gradient of [`max_pool`] with respect to its input.
+pub fn max_pool_backward(
+    input: &Nhwc,
+    output: &Nhwc,
+    grad_out: &Nhwc,
+    s: PoolSpec,
+) -> Result<Nhwc> {
+    let (ho, wo) = out_dims(s, input)?;
+    let expected = vec![input.n, ho, wo, input.c];
+    for (what, t) in [("max pool output", output), ("max pool grad_out", grad_out)] {
+        let got = vec![t.n, t.h, t.w, t.c];
+        if got != expected {
+            return Err(NnError::Shape { what: what.into(), expected: expected.clone(), got });
+        }
+    }
+    let mut grad_in = Nhwc::zeros(input.n, input.h, input.w, input.c);
+    let (il, ol) = (input.h * input.w * input.c, ho * wo * input.c);
+    for n in 0..input.n {
+        max_pool_backward_image(
+            s,
+            input.h,
+            input.w,
+            input.c,
+            &input.data[n * il..][..il],
+            &output.data[n * ol..][..ol],
+            &grad_out.data[n * ol..][..ol],
+            &mut grad_in.data[n * il..][..il],
+        );
+    }
+    Ok(grad_in)
+}

@@ -1,0 +1,202 @@
+//! The per-configuration beam cache: f32 directions in chunks, f64 directions, and the map from
+//! sensor-frame angles to beam indices used by the interval hints.
+
+use super::CHUNK;
+use super::atan::HINT_PAD_RAD;
+use crate::cast::BeamTable;
+use std::f32::consts::TAU;
+
+/// How beam indices follow from angles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Layout {
+    /// `angle_i = angle_min + i·increment` (to 1e-9 rad), spanning less than a full turn.
+    Uniform { angle_min_rad: f32, increment_rad: f32 },
+    /// Anything else: every primitive is tested against every chunk (slower, still exact).
+    Irregular,
+}
+
+/// The directions of one chunk of beams.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct ChunkDirs {
+    pub cos: [f32; CHUNK],
+    pub sin: [f32; CHUNK],
+}
+
+/// Directions of one [`BeamTable`], prepared for the chunked kernels.
+#[derive(Debug, Clone, Default)]
+pub(super) struct BeamCache {
+    /// The table's `cos` / `sin` as given, to recognise it on the next scan.
+    raw_cos: Vec<f64>,
+    raw_sin: Vec<f64>,
+    /// Unit directions, f64, one per beam.
+    pub cos64: Vec<f64>,
+    pub sin64: Vec<f64>,
+    /// Unit directions, f32, in chunks padded with zero directions.
+    pub dirs: Vec<ChunkDirs>,
+    layout: Option<Layout>,
+}
+
+impl BeamCache {
+    /// Number of beams.
+    pub fn len(&self) -> usize {
+        self.cos64.len()
+    }
+
+    /// Number of chunks.
+    pub fn chunks(&self) -> usize {
+        self.dirs.len()
+    }
+
+    /// Makes the cache describe `beams` (cheap when it already does: a bitwise comparison).
+    pub fn prepare(&mut self, beams: &BeamTable) {
+        let n = beams.cos.len().min(beams.sin.len());
+        let (cos, sin) = (&beams.cos[..n], &beams.sin[..n]);
+        if self.layout.is_some() && same_bits(cos, &self.raw_cos) && same_bits(sin, &self.raw_sin) {
+            return;
+        }
+        self.raw_cos.clear();
+        self.raw_cos.extend_from_slice(cos);
+        self.raw_sin.clear();
+        self.raw_sin.extend_from_slice(sin);
+        self.cos64.clear();
+        self.sin64.clear();
+        for (&c, &s) in cos.iter().zip(sin) {
+            let norm = c.hypot(s);
+            let (c, s) = if norm > 0.0 { (c / norm, s / norm) } else { (f64::NAN, f64::NAN) };
+            self.cos64.push(c);
+            self.sin64.push(s);
+        }
+        let chunks = n.div_ceil(CHUNK);
+        self.dirs.clear();
+        self.dirs.resize(chunks, ChunkDirs { cos: [0.0; CHUNK], sin: [0.0; CHUNK] });
+        for i in 0..n {
+            self.dirs[i / CHUNK].cos[i % CHUNK] = self.cos64[i] as f32;
+            self.dirs[i / CHUNK].sin[i % CHUNK] = self.sin64[i] as f32;
+        }
+        self.layout = Some(self.find_layout());
+    }
+
+    fn find_layout(&self) -> Layout {
+        let n = self.len();
+        if n == 0 {
+            return Layout::Irregular;
+        }
+        let mut unwrapped = Vec::with_capacity(n);
+        let mut prev = f64::NAN;
+        for (&c, &s) in self.cos64.iter().zip(&self.sin64) {
+            let mut a = s.atan2(c);
+            if prev.is_finite() {
+                a += ((prev - a) / std::f64::consts::TAU).round() * std::f64::consts::TAU;
+            }
+            unwrapped.push(a);
+            prev = a;
+        }
+        let first = unwrapped[0];
+        let inc = if n > 1 { (unwrapped[n - 1] - first) / (n - 1) as f64 } else { 1.0 };
+        let fov = inc * (n - 1) as f64;
+        let regular = unwrapped
+            .iter()
+            .enumerate()
+            .all(|(i, &a)| (a - (first + inc * i as f64)).abs() <= 1e-9);
+        if regular && inc > 0.0 && fov + 4.0 * f64::from(HINT_PAD_RAD) < std::f64::consts::TAU {
+            Layout::Uniform { angle_min_rad: first as f32, increment_rad: inc as f32 }
+        } else {
+            Layout::Irregular
+        }
+    }
+
+    /// For each primitive `k`, the counter-clockwise interval `[lo_rad[k], lo_rad[k] +
+    /// span_rad[k]]` (sensor frame), padded by the hint tolerance, in beam-index units from the
+    /// first beam: `[x0, x1]` with `0 <= x0 < turn` ([`BeamSpans::turn`]), so the beams it
+    /// holds are those with index in `[x0, x1]` or `[x0 - turn, x1 - turn]`. `[-inf, +inf]`
+    /// (every beam) for an irregular table or an interval that is not finite. Branch-free.
+    pub fn beam_spans(
+        &self,
+        lo_rad: &[f32],
+        span_rad: &[f32],
+        out: &mut Vec<[f32; 2]>,
+    ) -> BeamSpans {
+        out.clear();
+        let all = [f32::NEG_INFINITY, f32::INFINITY];
+        let last = self.len() as i32 - 1;
+        let Some(Layout::Uniform { angle_min_rad, increment_rad, .. }) = self.layout else {
+            out.extend(lo_rad.iter().map(|_| all));
+            return BeamSpans { last, turn: f32::INFINITY };
+        };
+        let inv_inc = 1.0 / increment_rad;
+        out.extend(lo_rad.iter().zip(span_rad).map(move |(&lo, &span)| {
+            let start = wrap_turn(lo - angle_min_rad - HINT_PAD_RAD);
+            let width = span + 2.0 * HINT_PAD_RAD;
+            // NaN fails every comparison: a non-finite interval covers everything.
+            let bounded = (start >= 0.0) & (start < TAU) & (width < TAU);
+            if bounded { [start * inv_inc, (start + width) * inv_inc] } else { all }
+        }));
+        BeamSpans { last, turn: TAU * inv_inc }
+    }
+}
+
+/// How to read [`BeamCache::beam_spans`].
+#[derive(Debug, Clone, Copy)]
+pub(super) struct BeamSpans {
+    /// Index of the last beam.
+    pub last: i32,
+    /// A full turn in beam-index units.
+    pub turn: f32,
+}
+
+impl BeamSpans {
+    /// The inclusive beam-index ranges of one interval (at most two; empty ones dropped).
+    #[inline(always)]
+    pub fn ranges(&self, [x0, x1]: [f32; 2], mut emit: impl FnMut(i32, i32)) {
+        if x0 == f32::NEG_INFINITY {
+            if self.last >= 0 {
+                emit(0, self.last);
+            }
+            return;
+        }
+        for offset in [0.0, self.turn] {
+            let (y0, y1) = (x0 - offset, x1 - offset);
+            let first = ceil_nonneg(y0.max(0.0));
+            let last = (y1.min(self.last as f32) as i32).min(self.last);
+            if y1 >= 0.0 && first <= last {
+                emit(first, last);
+            }
+        }
+    }
+}
+
+/// `x` wrapped into `[0, 2π)` when it lies in `[-4π, 4π)` (selects only); anything else stays
+/// outside and is caught by the caller.
+#[inline(always)]
+fn wrap_turn(x: f32) -> f32 {
+    let x = if x < 0.0 { x + TAU } else { x };
+    let x = if x < 0.0 { x + TAU } else { x };
+    let x = if x >= TAU { x - TAU } else { x };
+    if x >= TAU { x - TAU } else { x }
+}
+
+/// `ceil(x)` for `x >= 0` below 2³¹ (no library call: SSE4.1's `roundss` is not in the
+/// default target).
+#[inline(always)]
+fn ceil_nonneg(x: f32) -> i32 {
+    let t = x as i32;
+    t + i32::from((t as f32) < x)
+}
+
+/// Bitwise equality of two f64 slices, without early exit (four lanes at a time, so it
+/// vectorises).
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    if a.len() != b.len() {
+        return false;
+    }
+    let mut acc = [0u64; 4];
+    for (x, y) in a.chunks_exact(4).zip(b.chunks_exact(4)) {
+        for k in 0..4 {
+            acc[k] |= x[k].to_bits() ^ y[k].to_bits();
+        }
+    }
+    let tail = a.len() - a.len() % 4;
+    let rest =
+        a[tail..].iter().zip(&b[tail..]).fold(0, |m, (x, y)| m | (x.to_bits() ^ y.to_bits()));
+    (acc[0] | acc[1] | acc[2] | acc[3] | rest) == 0
+}

@@ -1,0 +1,344 @@
+//! Per-scan preparation: move the scene into the sensor frame, cull it, and order what is left.
+//!
+//! A first pass over all segments computes only rotation-invariant quantities (facing from the
+//! cross product, exact squared distance) and the sensor's winding number (signed crossings of
+//! the +x ray by one-sided edges). A non-zero winding number means the sensor is inside a closed
+//! shape, where back faces are the first thing a beam meets; they are then kept too, so the
+//! result is still the nearest crossing (as the reference). A branch-free compaction keeps the
+//! in-range, front-facing (or two-sided), not edge-on segments; only those are rotated into the
+//! sensor frame and get f32 kernel lanes, f64 resolve data, a lower bound on their distance and
+//! chunk spans from the polynomial `atan2`. The work list is put in front-to-back order.
+
+use super::CHUNK;
+use super::atan::atan2_all;
+use super::beams::BeamCache;
+use super::kernel::{DiscLanes, SegmentLanes};
+use super::{SceneDiscs, SceneSegments};
+use crate::cast::CastHit;
+use scanbench_types::Pose2;
+use std::f32::consts::{PI, TAU};
+
+/// Buckets of the front-to-back counting sort.
+const BUCKETS: usize = 64;
+
+/// Shrinks distance lower bounds so f32 rounding never lifts one above an exact distance.
+const DMIN_SHRINK: f32 = 1.0 - 1e-6;
+
+/// What the final pass needs to recompute a winner's range in f64.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Resolve {
+    /// Sensor-frame `a × e`, edge vector `e` (from the world-frame vector) and `1 / |e|`.
+    Segment { num: f64, ex: f64, ey: f64, inv_len: f64, template: CastHit },
+    /// Sensor-frame centre, radius and `1 / radius`.
+    Disc { cx: f64, cy: f64, r: f64, inv_r: f64, template: CastHit },
+}
+
+/// One primitive against a run of chunks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Work {
+    /// Lower bound on the primitive's distance (chunks all nearer than this are skipped).
+    pub dmin: f32,
+    /// Primitive id: `< segments.len()` a segment, else disc `id - segments.len()`.
+    pub id: u32,
+    pub first_chunk: u32,
+    pub last_chunk: u32,
+    /// Distance bucket for the front-to-back order.
+    pub bucket: u32,
+}
+
+/// Visible segments of one scan, struct of arrays (the `atan2` pass vectorises over them).
+#[derive(Debug, Clone, Default)]
+struct Visible {
+    ax: Vec<f32>,
+    ay: Vec<f32>,
+    bx: Vec<f32>,
+    by: Vec<f32>,
+    ex: Vec<f32>,
+    ey: Vec<f32>,
+    num: Vec<f32>,
+    dmin: Vec<f32>,
+}
+
+/// Scratch for one scan, reused from scan to scan.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Frame {
+    /// Per scene segment: `(a - p) × e` (rotation invariant, so world frame) and the squared
+    /// distance from the sensor.
+    cross: Vec<f64>,
+    dist2: Vec<f64>,
+    /// Indices of the segments that survive culling.
+    kept: Vec<u32>,
+    segs: Visible,
+    /// Kernel lanes of the visible discs.
+    pub discs: Vec<DiscLanes>,
+    disc_x: Vec<f32>,
+    disc_y: Vec<f32>,
+    disc_r: Vec<f32>,
+    disc_tangent: Vec<f32>,
+    disc_dmin: Vec<f32>,
+    disc_inside: Vec<bool>,
+    disc_resolve: Vec<Resolve>,
+    phi_a: Vec<f32>,
+    phi_b: Vec<f32>,
+    /// Per primitive: angular interval start, width, distance bound, beam spans.
+    lo: Vec<f32>,
+    span: Vec<f32>,
+    dmin: Vec<f32>,
+    spans: Vec<[f32; 2]>,
+    work: Vec<Work>,
+    /// Indices into `work`, front to back.
+    order: Vec<u32>,
+}
+
+impl Frame {
+    /// Number of visible segments (primitive ids below this are segments, the rest discs).
+    pub fn segment_count(&self) -> u32 {
+        self.kept.len() as u32
+    }
+
+    /// Kernel lanes of visible segment `id`.
+    #[inline(always)]
+    pub fn segment_lanes(&self, id: u32) -> SegmentLanes {
+        let (v, i) = (&self.segs, id as usize);
+        SegmentLanes {
+            ax: v.ax[i],
+            ay: v.ay[i],
+            bx: v.bx[i],
+            by: v.by[i],
+            ex: v.ex[i],
+            ey: v.ey[i],
+            num: v.num[i],
+        }
+    }
+
+    /// What the final pass needs for primitive `id` (`None` for no primitive), computed on
+    /// demand: only winners need it. `sin_cos` is the sensor yaw's.
+    pub fn resolve(&self, id: u32, segs: &SceneSegments, sin_cos: (f64, f64)) -> Option<Resolve> {
+        let (s, c) = sin_cos;
+        match self.kept.get(id as usize) {
+            Some(&i) => {
+                let i = i as usize;
+                let (ex, ey) = (c * segs.ex[i] + s * segs.ey[i], c * segs.ey[i] - s * segs.ex[i]);
+                Some(Resolve::Segment {
+                    num: self.cross[i],
+                    ex,
+                    ey,
+                    inv_len: segs.inv_len[i],
+                    template: segs.template[i],
+                })
+            }
+            None => self.disc_resolve.get(id as usize - self.kept.len()).copied(),
+        }
+    }
+
+    /// The work list, nearest first.
+    pub fn work(&self) -> impl Iterator<Item = Work> + '_ {
+        self.order.iter().map(|&i| self.work[i as usize])
+    }
+
+    /// Prepares everything for one scan from `sensor_in_world` (finite) up to `max_range_m`
+    /// (positive, possibly infinite).
+    pub fn build(
+        &mut self,
+        segs: &SceneSegments,
+        discs: &SceneDiscs,
+        sensor_in_world: Pose2,
+        max_range_m: f64,
+        beams: &BeamCache,
+    ) {
+        if self.measure_segments(segs, sensor_in_world, max_range_m) {
+            // Inside a closed shape: back faces are the first surfaces after all.
+            self.keep_segments(segs, max_range_m, true);
+        }
+        self.visible_segments(segs, sensor_in_world);
+        self.cull_discs(discs, sensor_in_world, max_range_m);
+        self.schedule(beams);
+    }
+
+    /// Facing and distance of every segment (no rotation needed: both are invariant), the
+    /// segments to keep if the sensor is outside every closed shape, and whether it is inside
+    /// one after all (non-zero winding number: signed crossings of the world +x ray from the
+    /// sensor, half-open in y so a shared corner counts once). Masks only: vectorises.
+    fn measure_segments(&mut self, segs: &SceneSegments, pose: Pose2, max_range_m: f64) -> bool {
+        let n = segs.ax.len();
+        let (px, py) = (pose.x_m, pose.y_m);
+        self.cross.clear();
+        self.cross.resize(n, 0.0);
+        self.dist2.clear();
+        self.dist2.resize(n, 0.0);
+        let (cross, dist2) = (&mut self.cross[..n], &mut self.dist2[..n]);
+        let (ax, ay, by) = (&segs.ax[..n], &segs.ay[..n], &segs.by[..n]);
+        let (ex, ey, inv_len2, one_sided) =
+            (&segs.ex[..n], &segs.ey[..n], &segs.inv_len2[..n], &segs.one_sided[..n]);
+        let mask = |b: bool| 0u64.wrapping_sub(u64::from(b));
+        let mut winding = 0i64;
+        for i in 0..n {
+            let (dax, day, dby) = (ax[i] - px, ay[i] - py, by[i] - py);
+            let c = dax * ey[i] - day * ex[i];
+            let u = -(dax * ex[i] + day * ey[i]) * inv_len2[i];
+            let u = if u > 0.0 { u } else { 0.0 };
+            let u = if u < 1.0 { u } else { 1.0 };
+            let (qx, qy) = (dax + u * ex[i], day + u * ey[i]);
+            cross[i] = c;
+            dist2[i] = qx * qx + qy * qy;
+            let up = mask(day <= 0.0) & mask(dby > 0.0) & mask(c > 0.0) & one_sided[i];
+            let down = mask(dby <= 0.0) & mask(day > 0.0) & mask(c < 0.0) & one_sided[i];
+            winding += (down as i64) - (up as i64);
+        }
+        self.keep_segments(segs, max_range_m, false);
+        winding != 0
+    }
+
+    /// Keeps segments within range, not edge-on, and front-facing (two-sided ones either way;
+    /// back faces too when the sensor is inside a closed shape). Branch-free compaction.
+    fn keep_segments(&mut self, segs: &SceneSegments, max_range_m: f64, inside: bool) {
+        let n = self.cross.len();
+        let max_range2 = max_range_m * max_range_m;
+        let (cross, dist2, one_sided) = (&self.cross[..n], &self.dist2[..n], &segs.one_sided[..n]);
+        let inside = if inside { 0 } else { u64::MAX };
+        self.kept.clear();
+        self.kept.resize(n + 1, 0);
+        let kept = &mut self.kept[..n + 1];
+        let mut k = 0;
+        for i in 0..n {
+            let c = cross[i];
+            // Back faces only count for two-sided segments or from inside a closed shape.
+            let back_ok = (one_sided[i] & inside) == 0;
+            let facing = (c < 0.0) | ((c > 0.0) & back_ok);
+            kept[k] = i as u32;
+            k += usize::from(facing & (dist2[i] <= max_range2));
+        }
+        self.kept.truncate(k);
+    }
+
+    /// Sensor-frame lanes and distance bounds of the kept segments.
+    fn visible_segments(&mut self, segs: &SceneSegments, pose: Pose2) {
+        let (s, c) = pose.yaw_rad.sin_cos();
+        let (px, py) = (pose.x_m, pose.y_m);
+        let rotate = move |x: f64, y: f64| (c * x + s * y, c * y - s * x);
+        let v = &mut self.segs;
+        let n = self.kept.len();
+        for a in [&mut v.ax, &mut v.ay, &mut v.bx, &mut v.by, &mut v.ex, &mut v.ey, &mut v.num] {
+            a.resize(n, 0.0);
+        }
+        v.dmin.resize(n, 0.0);
+        let ends = v.ax.iter_mut().zip(&mut v.ay).zip(v.bx.iter_mut().zip(&mut v.by));
+        let edge = v.ex.iter_mut().zip(&mut v.ey).zip(v.num.iter_mut().zip(&mut v.dmin));
+        for (&i, (((ax, ay), (bx, by)), ((ex, ey), (num, dmin)))) in
+            self.kept.iter().zip(ends.zip(edge))
+        {
+            let i = i as usize;
+            let mut a = rotate(segs.ax[i] - px, segs.ay[i] - py);
+            let mut b = rotate(segs.bx[i] - px, segs.by[i] - py);
+            let e = rotate(segs.ex[i], segs.ey[i]);
+            let cross = self.cross[i];
+            // Orient so that b is counter-clockwise of a (the kernel's cone test).
+            if cross < 0.0 {
+                std::mem::swap(&mut a, &mut b);
+            }
+            (*ax, *ay, *bx, *by) = (a.0 as f32, a.1 as f32, b.0 as f32, b.1 as f32);
+            (*ex, *ey, *num) = (e.0 as f32, e.1 as f32, cross as f32);
+            *dmin = self.dist2[i].sqrt() as f32 * DMIN_SHRINK;
+        }
+    }
+
+    fn cull_discs(&mut self, discs: &SceneDiscs, pose: Pose2, max_range_m: f64) {
+        self.discs.clear();
+        self.disc_x.clear();
+        self.disc_y.clear();
+        self.disc_r.clear();
+        self.disc_tangent.clear();
+        self.disc_dmin.clear();
+        self.disc_inside.clear();
+        self.disc_resolve.clear();
+        let (s, c) = pose.yaw_rad.sin_cos();
+        for i in 0..discs.cx.len() {
+            let (dx, dy) = (discs.cx[i] - pose.x_m, discs.cy[i] - pose.y_m);
+            let (cx, cy) = (c * dx + s * dy, c * dy - s * dx);
+            let r = discs.r[i];
+            let dist2 = cx * cx + cy * cy;
+            let dist = dist2.sqrt();
+            let dmin = dist - r;
+            if !(dmin <= max_range_m) {
+                continue;
+            }
+            self.discs.push(DiscLanes { cx: cx as f32, cy: cy as f32, r2: (r * r) as f32 });
+            self.disc_x.push(cx as f32);
+            self.disc_y.push(cy as f32);
+            self.disc_r.push(r as f32);
+            self.disc_tangent.push((dist2 - r * r).max(0.0).sqrt() as f32);
+            self.disc_dmin.push(dmin.max(0.0) as f32 * DMIN_SHRINK);
+            self.disc_inside.push(dmin <= 0.0);
+            self.disc_resolve.push(Resolve::Disc {
+                cx,
+                cy,
+                r,
+                inv_r: 1.0 / r,
+                template: discs.template[i],
+            });
+        }
+    }
+
+    /// Beam spans from the polynomial `atan2`, then the work list in front-to-back order.
+    fn schedule(&mut self, beams: &BeamCache) {
+        // Angular interval of every primitive: segments from their endpoints (b is
+        // counter-clockwise of a), discs from the centre ± the half-angle they subtend.
+        atan2_all(&self.segs.ay, &self.segs.ax, &mut self.phi_a);
+        atan2_all(&self.segs.by, &self.segs.bx, &mut self.phi_b);
+        self.lo.clear();
+        self.span.clear();
+        self.lo.extend_from_slice(&self.phi_a);
+        self.span.extend(
+            self.phi_a.iter().zip(&self.phi_b).map(
+                |(&lo, &hi)| {
+                    if hi < lo { hi - lo + TAU } else { hi - lo }
+                },
+            ),
+        );
+        atan2_all(&self.disc_y, &self.disc_x, &mut self.phi_a);
+        atan2_all(&self.disc_r, &self.disc_tangent, &mut self.phi_b);
+        for ((&centre, &half), &inside) in self.phi_a.iter().zip(&self.phi_b).zip(&self.disc_inside)
+        {
+            let (lo, span) = if inside { (-PI, TAU) } else { (centre - half, 2.0 * half) };
+            self.lo.push(lo);
+            self.span.push(span);
+        }
+        self.dmin.clear();
+        self.dmin.extend_from_slice(&self.segs.dmin);
+        self.dmin.extend_from_slice(&self.disc_dmin);
+        let spans = beams.beam_spans(&self.lo, &self.span, &mut self.spans);
+        let far = self.dmin.iter().fold(0.0f32, |m, &d| if d > m { d } else { m });
+        let scale = if far > 0.0 && far.is_finite() { BUCKETS as f32 / far } else { 0.0 };
+        self.work.clear();
+        let work = &mut self.work;
+        for (id, (&interval, &dmin)) in self.spans.iter().zip(&self.dmin).enumerate() {
+            let bucket = ((dmin * scale) as usize).min(BUCKETS - 1) as u32;
+            spans.ranges(interval, |first, last| {
+                let (first_chunk, last_chunk) =
+                    (first as u32 / CHUNK as u32, last as u32 / CHUNK as u32);
+                work.push(Work { dmin, id: id as u32, first_chunk, last_chunk, bucket });
+            });
+        }
+        self.sort_work();
+    }
+
+    /// Orders the work list by distance bound: a counting sort on [`BUCKETS`] buckets up to
+    /// the farthest bound (scene order inside a bucket). Exactness never depends on the order,
+    /// only how many chunks are skipped.
+    fn sort_work(&mut self) {
+        let mut start = [0u32; BUCKETS + 1];
+        for w in &self.work {
+            start[w.bucket as usize + 1] += 1;
+        }
+        for b in 0..BUCKETS {
+            start[b + 1] += start[b];
+        }
+        self.order.clear();
+        self.order.resize(self.work.len(), 0);
+        for (i, w) in self.work.iter().enumerate() {
+            let slot = &mut start[w.bucket as usize];
+            self.order[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+    }
+}

@@ -1,0 +1,256 @@
+use super::*;
+use crate::cast::rapier::RapierCaster;
+use crate::lidar::{DropoutConfig, MixedPixelConfig, NoiseConfig, RangeSigma};
+use crate::scene::Scene;
+use crate::world::World;
+use rand::{SeedableRng, rngs::StdRng};
+
+/// Returns the same hit for every beam, or a step edge: beams below `split` at `near_m`, the
+/// rest at `far_m`.
+struct StepCaster {
+    near_m: f64,
+    far_m: f64,
+    split: usize,
+    material: u16,
+    incidence_cos: f32,
+}
+
+impl Caster for StepCaster {
+    fn cast_scan(&mut self, _: Pose2, beams: &BeamTable, max_range_m: f64, out: &mut Vec<CastHit>) {
+        out.clear();
+        out.extend((0..beams.len()).map(|i| {
+            let r = if i < self.split { self.near_m } else { self.far_m };
+            if r > max_range_m {
+                CastHit::NONE
+            } else {
+                CastHit {
+                    range_m: r,
+                    label: HitKind::Wall,
+                    material: self.material,
+                    incidence_cos: self.incidence_cos,
+                }
+            }
+        }));
+    }
+}
+
+fn flat(r: f64) -> StepCaster {
+    StepCaster { near_m: r, far_m: r, split: 0, material: 0, incidence_cos: 1.0 }
+}
+
+fn only(noise: NoiseConfig) -> Lidar {
+    let mut cfg = LidarConfig::urg_04lx();
+    cfg.noise = noise;
+    Lidar::new(cfg).unwrap()
+}
+
+fn rng() -> StdRng {
+    StdRng::seed_from_u64(42)
+}
+
+#[test]
+fn header_fields_follow_the_config() {
+    let lidar = Lidar::new(LidarConfig::urg_04lx()).unwrap();
+    let (scan, truth) = lidar.scan(&mut flat(2.0), Pose2::IDENTITY, 3.5, &mut rng());
+    assert_eq!(scan.stamp_s, 3.5);
+    assert_eq!(scan.frame_id, "laser");
+    assert_eq!(scan.ranges.len(), 682);
+    assert_eq!(truth.beams.len(), 682);
+    assert!(scan.intensities.is_empty());
+    assert_eq!(scan.angle_min, (-340.0 * std::f64::consts::TAU / 1024.0) as f32);
+    assert_eq!(scan.angle_max, (341.0 * std::f64::consts::TAU / 1024.0) as f32);
+    assert_eq!(scan.scan_time, 0.1);
+    // 1024 steps per revolution at 10 Hz.
+    assert_eq!(scan.time_increment, (0.1 / 1024.0) as f32);
+    assert_eq!((scan.range_min, scan.range_max), (0.02, 5.6));
+    let utm = Lidar::new(LidarConfig::utm_30lx()).unwrap();
+    let (scan, _) = utm.scan(&mut flat(2.0), Pose2::IDENTITY, 0.0, &mut rng());
+    assert_eq!(scan.intensities.len(), 1081);
+}
+
+#[test]
+fn noise_off_gives_exact_ranges_and_rep117_specials() {
+    let lidar = only(NoiseConfig::off());
+    let (scan, truth) = lidar.scan(&mut flat(2.345678), Pose2::IDENTITY, 0.0, &mut rng());
+    assert!(scan.ranges.iter().all(|&r| r == 2.345678f32));
+    assert!(truth.beams.iter().all(|b| b.range_m == 2.345678f32 && b.hit == HitKind::Wall));
+    // Closer than range_min reads -inf, but the truth keeps the exact range.
+    let (scan, truth) = lidar.scan(&mut flat(0.01), Pose2::IDENTITY, 0.0, &mut rng());
+    assert!(scan.ranges.iter().all(|&r| r == f32::NEG_INFINITY));
+    assert!(truth.beams.iter().all(|b| b.range_m == 0.01f32));
+    // Beyond range_max: +inf and "nothing".
+    let (scan, truth) = lidar.scan(&mut flat(7.0), Pose2::IDENTITY, 0.0, &mut rng());
+    assert!(scan.ranges.iter().all(|&r| r == f32::INFINITY));
+    assert!(truth.beams.iter().all(|b| b.range_m == f32::INFINITY && b.hit == HitKind::Nothing));
+    // A non-finite pose: invalid readings.
+    let (scan, truth) = lidar.scan(&mut flat(2.0), Pose2::new(f64::NAN, 0.0, 0.0), 0.0, &mut rng());
+    assert!(scan.ranges.iter().all(|r| r.is_nan()));
+    assert!(truth.beams.iter().all(|b| b.hit == HitKind::Nothing));
+}
+
+/// Sample standard deviation of `r - mean`.
+fn sigma(v: &[f32], truth: f64) -> f64 {
+    let n = v.len() as f64;
+    (v.iter().map(|&r| (r as f64 - truth).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+#[test]
+fn gaussian_sigma_follows_the_urg_datasheet_reading() {
+    let noise = NoiseConfig {
+        range_sigma: LidarConfig::urg_04lx().noise.range_sigma,
+        ..NoiseConfig::off()
+    };
+    let lidar = only(noise);
+    let mut r = rng();
+    let mut near = Vec::new();
+    let mut far = Vec::new();
+    for _ in 0..30 {
+        near.extend(lidar.scan(&mut flat(0.5), Pose2::IDENTITY, 0.0, &mut r).0.ranges);
+        far.extend(lidar.scan(&mut flat(4.0), Pose2::IDENTITY, 0.0, &mut r).0.ranges);
+    }
+    // σ = 10 mm to 1 m, 1 % (40 mm) at 4 m; 20,460 samples give σ within ~1 %.
+    let (s_near, s_far) = (sigma(&near, 0.5), sigma(&far, 4.0));
+    assert!((s_near - 0.010).abs() < 0.0005, "{s_near}");
+    assert!((s_far - 0.040).abs() < 0.002, "{s_far}");
+    let mean = far.iter().map(|&r| r as f64).sum::<f64>() / far.len() as f64;
+    assert!((mean - 4.0).abs() < 0.002, "{mean}");
+}
+
+#[test]
+fn quantisation_gives_whole_centimetres_for_the_s3000() {
+    let mut cfg = LidarConfig::s3000();
+    cfg.noise = NoiseConfig { quantise: true, ..NoiseConfig::off() };
+    let lidar = Lidar::new(cfg).unwrap();
+    let (scan, _) = lidar.scan(&mut flat(3.45678), Pose2::IDENTITY, 0.0, &mut rng());
+    assert!(scan.ranges.iter().all(|&r| r == 3.46f32));
+    let noisy = Lidar::new(LidarConfig::s3000()).unwrap();
+    let (scan, _) = noisy.scan(&mut flat(3.45678), Pose2::IDENTITY, 0.0, &mut rng());
+    for &r in scan.ranges.iter().filter(|r| r.is_finite()) {
+        let cm = r as f64 * 100.0;
+        assert!((cm - cm.round()).abs() < 1e-3, "{r}");
+    }
+}
+
+#[test]
+fn dropouts_follow_material_and_incidence() {
+    let mut lidar = only(NoiseConfig {
+        dropout: Some(DropoutConfig { scale: 1.0, dark_range_gain: 0.0, nan_fraction: 0.0 }),
+        ..NoiseConfig::off()
+    });
+    let mut m = Material::neutral("m");
+    m.dropout_base = 0.0;
+    m.dropout_grazing = 1.0;
+    m.dropout_grazing_exponent = 1.0;
+    lidar = lidar.with_materials(&[m]);
+    // Head-on: never lost. Grazing (cos 0): always lost. cos 0.5: half.
+    let mut c = flat(2.0);
+    let (scan, _) = lidar.scan(&mut c, Pose2::IDENTITY, 0.0, &mut rng());
+    assert!(scan.ranges.iter().all(|&r| r == 2.0));
+    c.incidence_cos = 0.0;
+    let (scan, truth) = lidar.scan(&mut c, Pose2::IDENTITY, 0.0, &mut rng());
+    assert!(scan.ranges.iter().all(|&r| r == f32::INFINITY));
+    assert!(truth.beams.iter().all(|b| b.range_m == 2.0), "truth is noise-free");
+    c.incidence_cos = 0.5;
+    let (scan, _) = lidar.scan(&mut c, Pose2::IDENTITY, 0.0, &mut rng());
+    let lost = scan.ranges.iter().filter(|r| r.is_infinite()).count();
+    assert!((lost as f64 / 682.0 - 0.5).abs() < 0.07, "{lost}");
+    // Lost returns as NaN.
+    let mut cfg = lidar.config().clone();
+    cfg.noise.dropout = Some(DropoutConfig { scale: 1.0, dark_range_gain: 0.0, nan_fraction: 1.0 });
+    let nan = Lidar::new(cfg)
+        .unwrap()
+        .with_materials(&[Material { dropout_base: 1.0, ..Material::neutral("x") }]);
+    let (scan, _) = nan.scan(&mut c, Pose2::IDENTITY, 0.0, &mut rng());
+    assert!(scan.ranges.iter().all(|r| r.is_nan()));
+}
+
+#[test]
+fn mixed_pixels_fall_between_fore_and_background() {
+    let lidar = only(NoiseConfig {
+        mixed_pixel: Some(MixedPixelConfig { probability: 1.0, min_jump_m: 0.5 }),
+        ..NoiseConfig::off()
+    });
+    let mut c = StepCaster { near_m: 1.0, far_m: 3.0, split: 300, material: 0, incidence_cos: 1.0 };
+    let (scan, truth) = lidar.scan(&mut c, Pose2::IDENTITY, 0.0, &mut rng());
+    for (i, &r) in scan.ranges.iter().enumerate() {
+        if i == 299 || i == 300 {
+            assert!(r > 1.0 && r < 3.0, "beam {i}: {r}");
+        } else {
+            assert_eq!(r, truth.beams[i].range_m, "beam {i}");
+        }
+    }
+    // Below the jump threshold nothing mixes.
+    c.far_m = 1.4;
+    let (scan, _) = lidar.scan(&mut c, Pose2::IDENTITY, 0.0, &mut rng());
+    assert!(scan.ranges[299] == 1.0 && scan.ranges[300] == 1.4);
+}
+
+fn bits(scan: &LaserScan, truth: &ScanTruth) -> Vec<u32> {
+    scan.ranges
+        .iter()
+        .map(|r| r.to_bits())
+        .chain(truth.beams.iter().map(|b| b.range_m.to_bits()))
+        .collect()
+}
+
+/// Scans of the apartment from a few poses with the full noise model, one seed per pose.
+fn apartment_scans() -> Vec<Vec<u32>> {
+    let scene = Scene::builtin("leon_home_apartment").unwrap();
+    let mut world = World::new(&scene).unwrap();
+    let lidar = Lidar::new(LidarConfig::urg_04lx()).unwrap().with_materials(world.materials());
+    world.sync();
+    let world_ref = &world;
+    let poses: Vec<Pose2> =
+        (0..8).map(|k| Pose2::new(2.0 + 0.3 * k as f64, 1.5, 0.4 * k as f64)).collect();
+    use rayon::prelude::*;
+    poses
+        .par_iter()
+        .enumerate()
+        .map(|(k, &pose)| {
+            let mut caster = RapierCaster::try_from_synced(world_ref, 0.2).unwrap();
+            let mut rng = StdRng::seed_from_u64(1000 + k as u64);
+            let (scan, truth) = lidar.scan(&mut caster, pose, 0.1 * k as f64, &mut rng);
+            bits(&scan, &truth)
+        })
+        .collect()
+}
+
+#[test]
+fn scans_are_bit_identical_across_runs_and_thread_counts() {
+    let one =
+        rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(apartment_scans);
+    let two =
+        rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(apartment_scans);
+    let again = apartment_scans();
+    assert_eq!(one, two);
+    assert_eq!(one, again);
+    // And the noise really is on: a different seed changes the ranges.
+    let scene = Scene::builtin("leon_home_apartment").unwrap();
+    let mut world = World::new(&scene).unwrap();
+    let lidar = Lidar::new(LidarConfig::urg_04lx()).unwrap().with_materials(world.materials());
+    let mut caster = RapierCaster::new(&mut world, 0.2);
+    let pose = Pose2::new(2.0, 1.5, 0.0);
+    let (a, ta) = lidar.scan(&mut caster, pose, 0.0, &mut StdRng::seed_from_u64(1000));
+    let (b, tb) = lidar.scan(&mut caster, pose, 0.0, &mut StdRng::seed_from_u64(1001));
+    assert_eq!(bits(&a, &ta), one[0]);
+    assert_ne!(bits(&a, &ta), bits(&b, &tb));
+    assert_eq!(ta, tb, "truth does not depend on the seed");
+}
+
+#[test]
+fn scan_into_reuses_buffers_and_matches_scan() {
+    let lidar = Lidar::new(LidarConfig::urg_04lx()).unwrap();
+    let mut buf = ScanBuffers::default();
+    let mut c = StepCaster { near_m: 1.0, far_m: 3.0, split: 200, material: 0, incidence_cos: 0.8 };
+    lidar.scan_into(&mut c, Pose2::IDENTITY, 1.0, &mut rng(), &mut buf);
+    lidar.scan_into(&mut c, Pose2::IDENTITY, 2.0, &mut rng(), &mut buf);
+    let (scan, truth) = lidar.scan(&mut c, Pose2::IDENTITY, 2.0, &mut rng());
+    assert_eq!(bits(buf.scan.as_ref().unwrap(), &buf.truth), bits(&scan, &truth));
+    assert_eq!(buf.scan.unwrap().stamp_s, 2.0);
+    let _ = RangeSigma {
+        near_sigma_m: 0.0,
+        near_limit_m: 0.0,
+        far_sigma_m: 0.0,
+        far_sigma_fraction: 0.0,
+    };
+}
