@@ -11,7 +11,7 @@ use scanbench::score::motchallenge::{
 };
 use scanbench::score::report::score_tracking;
 use scanbench::score::{TrackedPoint, TrackingConfig};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn dir() -> PathBuf {
@@ -49,8 +49,8 @@ fn write_fixture(tag: &str) -> (PathBuf, PathBuf) {
 }
 
 fn score_files(
-    gt: &PathBuf,
-    hyp: &PathBuf,
+    gt: &Path,
+    hyp: &Path,
     match_distance_m: f64,
 ) -> scanbench::score::report::TrackingReport {
     let gt = read_file(gt, IdRule::Required).unwrap();

@@ -4,9 +4,16 @@
 
 mod cnn;
 mod generate;
+mod petra;
 mod raycast;
 
-use criterion::{criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
 
-criterion_group!(benches, raycast::group, cnn::group, generate::group);
+// No plots: criterion's plotters backend needs a system font, which CI machines lack (it
+// panics with `FontUnavailable`); the numbers are in `target/criterion/*/estimates.json`.
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = raycast::group, cnn::group, generate::group, petra::group
+}
 criterion_main!(benches);

@@ -241,18 +241,13 @@ pub(crate) fn hota_prepared(p: &Prepared) -> HotaCounts {
             c.fp[a] += cols - n;
         }
     }
-    for a in 0..NUM_ALPHAS {
-        for g in 0..ng {
-            for h in 0..nh {
-                let m = matches_count[a][g * nh + h];
-                if m == 0 {
-                    continue;
-                }
-                let (m, gc, hc) = (m as f64, gt_id_count[g] as f64, hyp_id_count[h] as f64);
-                c.ass_a_sum[a] += m * m / (gc + hc - m);
-                c.ass_re_sum[a] += m * m / gc;
-                c.ass_pr_sum[a] += m * m / hc;
-            }
+    for (a, counts) in matches_count.iter().enumerate() {
+        for (i, &m) in counts.iter().enumerate().filter(|(_, m)| **m > 0) {
+            let (g, h) = (i / nh, i % nh);
+            let (m, gc, hc) = (m as f64, gt_id_count[g] as f64, hyp_id_count[h] as f64);
+            c.ass_a_sum[a] += m * m / (gc + hc - m);
+            c.ass_re_sum[a] += m * m / gc;
+            c.ass_pr_sum[a] += m * m / hc;
         }
     }
     c

@@ -8,6 +8,8 @@
 //! | [`identity`] | IDF1, IDP, IDR with the global optimal id assignment | TrackEval `identity.py` |
 //! | [`hota`] | HOTA, DetA, AssA, LocA over α = 0.05 .. 0.95 | TrackEval `hota.py` |
 //! | [`pallets`] | box AP at IoU 0.5 (pixels, no +1) and pallet pose error | VOC / COCO style |
+//! | [`plot`] | PNG: per-recording bars (Figures 4-5), precision-recall curves | |
+//! | [`report`] | every tracking metric per sequence and combined: JSON, Markdown, CSV | |
 //! | [`motchallenge`] | `frame, id, x, y, score` text files, import and export | MOTChallenge layout, adapted to points |
 //!
 //! Conventions shared by all of them:
@@ -30,6 +32,7 @@ pub mod mot;
 pub mod motchallenge;
 pub mod pallets;
 pub mod petra;
+pub mod plot;
 mod pr;
 mod ratio;
 pub mod report;

@@ -16,7 +16,7 @@
 //! assert!(r.to_markdown().contains("d <= 1 m"));
 //! ```
 
-use super::error::Result;
+use super::error::{Result, ScoreError};
 use super::hota::{HotaCounts, HotaMetrics, hota_prepared};
 use super::identity::{IdentityCounts, IdentityMetrics, identity_prepared};
 use super::mot::{ClearCounts, ClearMetrics, clear_prepared};
@@ -131,6 +131,61 @@ impl TrackingReport {
     /// Pretty-printed JSON.
     pub fn to_json(&self) -> Result<String> {
         Ok(serde_json::to_string_pretty(self)?)
+    }
+
+    /// One CSV row per sequence plus `COMBINED`; undefined ratios are empty cells.
+    pub fn to_csv(&self) -> Result<String> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record([
+            "sequence",
+            "match_distance_m",
+            "hota",
+            "det_a",
+            "ass_a",
+            "loc_a",
+            "mota",
+            "moda",
+            "motp_m",
+            "motp_sim",
+            "idf1",
+            "idp",
+            "idr",
+            "tp",
+            "fp",
+            "fn",
+            "idsw",
+            "mt",
+            "pt",
+            "ml",
+            "frag",
+        ])?;
+        let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
+        for r in self.sequences.iter().chain(std::iter::once(&self.combined)) {
+            let c = &r.counts.clear;
+            let mut row = vec![r.name.clone(), self.match_distance_m.to_string()];
+            row.extend(
+                [
+                    r.hota.hota,
+                    r.hota.det_a,
+                    r.hota.ass_a,
+                    r.hota.loc_a,
+                    r.clear.mota,
+                    r.clear.moda,
+                    r.clear.motp_m,
+                    r.clear.motp_sim,
+                    r.identity.idf1,
+                    r.identity.idp,
+                    r.identity.idr,
+                ]
+                .map(opt),
+            );
+            row.extend(
+                [c.tp, c.fp, c.fn_, c.idsw, c.mt, c.pt, c.ml, c.frag].map(|n| n.to_string()),
+            );
+            w.write_record(&row)?;
+        }
+        let bytes = w.into_inner().map_err(|e| ScoreError::Csv(e.into_error().into()))?;
+        Ok(String::from_utf8_lossy(&bytes).into_owned())
     }
 
     /// A Markdown table, one row per sequence and a combined row, percentages for ratios.

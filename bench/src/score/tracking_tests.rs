@@ -139,6 +139,12 @@ fn sequences_combine_by_summing_counts() {
     assert_eq!(r.combined.clear.mota, Some(1.0 / 4.0));
     assert_eq!(r.combined.num_gt_ids, 2);
     assert_eq!(r.combined.counts.hota.tp[0], 1);
+    let csv = r.to_csv().unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 4);
+    assert!(lines[0].starts_with("sequence,match_distance_m,hota,"));
+    assert!(lines[3].starts_with("COMBINED,1,"), "{}", lines[3]);
+    assert!(lines[3].ends_with(",1,0,3,0,1,0,1,0"), "{}", lines[3]);
 }
 
 #[test]

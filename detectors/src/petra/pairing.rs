@@ -150,7 +150,7 @@ pub fn pair_legs(legs: Vec<LegEstimate>, cfg: &PairingConfig) -> PeopleFrame {
 /// leg sits at the area-weighted mean, keeps the larger score and the summed area, and takes
 /// the place of the earlier of the two.
 pub fn merge_close_legs(mut legs: Vec<LegEstimate>, within_m: f64) -> Vec<LegEstimate> {
-    if !(within_m > 0.0) {
+    if within_m.is_nan() || within_m <= 0.0 {
         return legs;
     }
     loop {

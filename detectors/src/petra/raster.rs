@@ -107,7 +107,7 @@ impl OccupancyConfig {
     /// Checks the sizes.
     pub fn validate(&self) -> Result<()> {
         require_positive("resolution_m", self.resolution_m)?;
-        if self.size_px < 2 || self.size_px % 2 != 0 || self.size_px > 8192 {
+        if self.size_px < 2 || !self.size_px.is_multiple_of(2) || self.size_px > 8192 {
             return Err(PetraError::InvalidConfig {
                 field: "size_px",
                 reason: format!("must be even and in 2..=8192, got {}", self.size_px),

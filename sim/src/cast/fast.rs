@@ -64,8 +64,8 @@ use super::{BeamTable, CastHit, Caster};
 use crate::plane::{Disc, PlanarScene, Segment};
 use beams::BeamCache;
 use cull::Frame;
-use kernel::Depth;
 use scanbench_types::Pose2;
+use zbuffer::ZBuffer;
 
 /// Beams per kernel chunk.
 pub const CHUNK: usize = 8;
@@ -104,9 +104,7 @@ pub struct FastCaster {
     discs: SceneDiscs,
     beams: BeamCache,
     frame: Frame,
-    z: Vec<Depth>,
-    chunk_max: Vec<f32>,
-    owners: Vec<u32>,
+    zbuffer: ZBuffer,
 }
 
 fn template(label: scanbench_types::HitKind, material: crate::plane::MaterialId) -> CastHit {
@@ -191,7 +189,7 @@ impl Caster for FastCaster {
             // Slack so a surface at max range is not lost to f32 rounding (grazing f32 ranges
             // can be off by 1e-5 relative); the f64 final pass applies the exact limit.
             let init_m = (max_range_m as f32) * (1.0 + 1e-4);
-            zbuffer::reset(&self.beams, init_m, &mut self.z, &mut self.chunk_max);
+            self.zbuffer.reset(&self.beams, init_m);
             self.frame.build(
                 &self.segments,
                 &self.discs,
@@ -199,15 +197,14 @@ impl Caster for FastCaster {
                 max_range_m,
                 &self.beams,
             );
-            zbuffer::fill(&self.beams, &self.frame, &mut self.z, &mut self.chunk_max);
+            zbuffer::fill(&self.beams, &self.frame, &mut self.zbuffer);
             zbuffer::resolve(
                 &self.beams,
                 &self.frame,
                 &self.segments,
-                &self.z,
+                &mut self.zbuffer,
                 sensor_in_world,
                 max_range_m,
-                &mut self.owners,
                 out,
             );
         }

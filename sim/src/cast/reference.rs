@@ -212,7 +212,7 @@ pub fn ray_segment(origin: Point2, dir: Point2, seg: &Segment) -> Option<(f64, f
     let edge = seg.b - seg.a;
     let den = dir.cross(edge);
     let len = edge.norm();
-    if den == 0.0 || !den.is_finite() || !(len > 0.0) {
+    if den == 0.0 || !den.is_finite() || len.is_nan() || len <= 0.0 {
         return None;
     }
     let w = seg.a - origin;
@@ -233,7 +233,7 @@ pub fn ray_disc(origin: Point2, dir: Point2, disc: &Disc) -> Option<(f64, f64)> 
     let proj = w.dot(dir);
     let perp = dir.cross(w).abs();
     let h2 = (r - perp) * (r + perp);
-    if !(h2 >= 0.0) {
+    if h2.is_nan() || h2 < 0.0 {
         return None;
     }
     let h = h2.sqrt();

@@ -128,7 +128,7 @@ impl BeamCache {
             let start = wrap_turn(lo - angle_min_rad - HINT_PAD_RAD);
             let width = span + 2.0 * HINT_PAD_RAD;
             // NaN fails every comparison: a non-finite interval covers everything.
-            let bounded = (start >= 0.0) & (start < TAU) & (width < TAU);
+            let bounded = (0.0..TAU).contains(&start) & (width < TAU);
             if bounded { [start * inv_inc, (start + width) * inv_inc] } else { all }
         }));
         BeamSpans { last, turn: TAU * inv_inc }

@@ -259,7 +259,7 @@ impl Frame {
             let dist2 = cx * cx + cy * cy;
             let dist = dist2.sqrt();
             let dmin = dist - r;
-            if !(dmin <= max_range_m) {
+            if dmin.is_nan() || dmin > max_range_m {
                 continue;
             }
             self.discs.push(DiscLanes { cx: cx as f32, cy: cy as f32, r2: (r * r) as f32 });

@@ -11,24 +11,39 @@ use scanbench_types::Pose2;
 /// Sentinel owner: no primitive hit this beam.
 pub(super) const NO_OWNER: u32 = u32::MAX;
 
-/// Resets the z-buffer for `beams` with every lane at `init_m` (padding lanes at 0, so they
-/// never block chunk skipping; their zero direction never hits).
-pub(super) fn reset(beams: &BeamCache, init_m: f32, z: &mut Vec<Depth>, chunk_max: &mut Vec<f32>) {
-    z.clear();
-    z.resize(beams.chunks(), Depth { depth: [init_m; CHUNK], owner: [NO_OWNER; CHUNK] });
-    let tail = beams.len() % CHUNK;
-    if let (Some(last), true) = (z.last_mut(), tail != 0) {
-        last.depth[tail..].fill(0.0);
+/// The polar z-buffer of one scan, reused from scan to scan.
+#[derive(Debug, Clone, Default)]
+pub(super) struct ZBuffer {
+    /// Depth and owner per lane, by chunk.
+    chunks: Vec<Depth>,
+    /// Largest depth per chunk.
+    chunk_max: Vec<f32>,
+    /// Owners flattened, for the final pass.
+    owners: Vec<u32>,
+}
+
+impl ZBuffer {
+    /// Resets the buffer for `beams` with every lane at `init_m` (padding lanes at 0, so they
+    /// never block chunk skipping; their zero direction never hits).
+    pub fn reset(&mut self, beams: &BeamCache, init_m: f32) {
+        self.chunks.clear();
+        self.chunks
+            .resize(beams.chunks(), Depth { depth: [init_m; CHUNK], owner: [NO_OWNER; CHUNK] });
+        let tail = beams.len() % CHUNK;
+        if let (Some(last), true) = (self.chunks.last_mut(), tail != 0) {
+            last.depth[tail..].fill(0.0);
+        }
+        self.chunk_max.clear();
+        self.chunk_max.resize(beams.chunks(), init_m);
     }
-    chunk_max.clear();
-    chunk_max.resize(beams.chunks(), init_m);
 }
 
 /// Every work item against the chunks it spans, front to back, skipping chunks (and whole
 /// items) already nearer than the item's distance bound. Uses AVX2 when the CPU has it: the
 /// same source compiled for 8-lane registers; without FMA contraction the f32 arithmetic, and
 /// so the result, is bit-identical to the SSE2 build.
-pub(super) fn fill(beams: &BeamCache, frame: &Frame, z: &mut [Depth], chunk_max: &mut [f32]) {
+pub(super) fn fill(beams: &BeamCache, frame: &Frame, zb: &mut ZBuffer) {
+    let (z, chunk_max) = (&mut zb.chunks[..], &mut zb.chunk_max[..]);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
@@ -81,19 +96,18 @@ pub(super) fn resolve(
     beams: &BeamCache,
     frame: &Frame,
     segments: &SceneSegments,
-    z: &[Depth],
+    zb: &mut ZBuffer,
     pose: Pose2,
     max_range_m: f64,
-    owners: &mut Vec<u32>,
     out: &mut Vec<CastHit>,
 ) {
     let n = beams.len();
     let sin_cos = pose.yaw_rad.sin_cos();
-    owners.clear();
-    for chunk in z {
-        owners.extend_from_slice(&chunk.owner);
+    zb.owners.clear();
+    for chunk in &zb.chunks {
+        zb.owners.extend_from_slice(&chunk.owner);
     }
-    let owners = &owners[..n];
+    let owners = &zb.owners[..n];
     out.clear();
     out.resize(n, CastHit::NONE);
     let mut start = 0;
