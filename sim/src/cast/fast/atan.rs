@@ -21,7 +21,7 @@ pub(super) fn atan2(y: f32, x: f32) -> f32 {
     let ay = y.abs();
     let hi = if ax > ay { ax } else { ay };
     let lo = if ax > ay { ay } else { ax };
-    let a = lo / if hi > 0.0 { hi } else { 1.0 };
+    let a = lo / if hi == 0.0 { 1.0 } else { hi }; // NaN inputs propagate
     let s = a * a;
     let p = C[0] + s * (C[1] + s * (C[2] + s * (C[3] + s * (C[4] + s * C[5]))));
     let r = a * p;
@@ -62,9 +62,7 @@ mod tests {
         assert!((atan2(0.0, -1.0) - PI).abs() < 2e-6);
         assert!((atan2(-1.0, 0.0) + FRAC_PI_2).abs() < 2e-6);
         assert!(atan2(f32::NAN, 1.0).is_nan());
-        assert!(
-            (atan2(f32::INFINITY, 1.0) - FRAC_PI_2).abs() < 2e-6
-                || atan2(f32::INFINITY, 1.0).is_nan()
-        );
+        assert!(atan2(1.0, f32::NAN).is_nan());
+        assert!((atan2(f32::INFINITY, 1.0) - FRAC_PI_2).abs() < 2e-6);
     }
 }
