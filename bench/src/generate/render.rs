@@ -35,7 +35,7 @@ pub fn render_strip(
         let px = |p: Point2| -> (f64, f64) {
             (x0 + (p.x - scene.bounds.min.x) * s, (scene.bounds.max.y - p.y) * s)
         };
-        let mut dot = |img: &mut RgbImage, p: Point2, r: i32, c: Rgb<u8>| {
+        let dot = |img: &mut RgbImage, p: Point2, r: i32, c: Rgb<u8>| {
             let (x, y) = px(p);
             for dy in -r..=r {
                 for dx in -r..=r {
