@@ -10,7 +10,10 @@
 //! Both are generic over `FMA` (fused multiply-add) and `WIDE` (32 vector registers) and are
 //! instantiated per instruction set by [`crate::nn::simd::dispatch`].
 
-use super::simd::{dispatch, madd};
+use super::simd::dispatch;
+#[cfg(target_arch = "x86_64")]
+use super::vector::{X4, Y8, Z16};
+use super::vector::{F1, S1, Vf};
 
 /// One input source of an output row. Output slot `q` reads input pixel `q * stride + off` of
 /// `row` (`w_in` pixels of `cj` channels each, channels-last) and multiplies its channel
@@ -61,102 +64,143 @@ fn interior(taps: &[Tap], q0: usize, p: usize) -> bool {
     })
 }
 
+/// `P` output slots × `NV` vectors of output channels starting at `o0`, summed over the taps.
+///
+/// # Safety
+/// Must run inside code compiled for `V`'s instruction set; `o0 + NV * LANES <= ldw`.
 #[inline(always)]
-fn block<const P: usize, const CB: usize, const FMA: bool, const CHECKED: bool>(
-    taps: &[Tap],
-    ldw: usize,
-    q0: usize,
-    o0: usize,
-) -> [[f32; CB]; P] {
-    let mut acc = [[0.0f32; CB]; P];
-    for t in taps {
-        debug_assert!(t.w.len() >= (t.cj - 1) * ldw + o0 + CB);
-        let x0 = (q0 * t.stride) as isize + t.off;
-        if CHECKED {
-            for (p, accp) in acc.iter_mut().enumerate() {
-                let x = x0 + (p * t.stride) as isize;
-                if x < 0 || x >= t.w_in as isize {
-                    continue;
-                }
-                let px = &t.row[x as usize * t.cj..][..t.cj];
-                for (j, &a) in px.iter().enumerate() {
-                    let wr = &t.w[j * ldw + o0..][..CB];
-                    for c in 0..CB {
-                        accp[c] = madd::<FMA>(a, wr[c], accp[c]);
-                    }
-                }
-            }
-        } else {
+unsafe fn block<V: Vf, const P: usize, const NV: usize, const CHECKED: bool>(
+    taps: &[Tap], ldw: usize, q0: usize, o0: usize,
+) -> [[V; NV]; P] {
+    // SAFETY: `V` matches the compiled instruction set (caller); reads are bounds-checked
+    // below (asserts, or the per-slot test in the checked variant).
+    unsafe {
+        let mut acc = [[V::zero(); NV]; P];
+        let cb = NV * V::LANES;
+        for t in taps {
+            assert!(t.cj == 0 || (t.cj - 1) * ldw + o0 + cb <= t.w.len());
+            let wp = t.w.as_ptr().add(o0);
+            let x0 = (q0 * t.stride) as isize + t.off;
             let step = t.stride * t.cj;
-            let base = x0 as usize * t.cj;
-            assert!(base + (P - 1) * step + t.cj <= t.row.len());
-            assert!(t.cj == 0 || (t.cj - 1) * ldw + o0 + CB <= t.w.len());
-            // SAFETY: the asserts above bound every read: input index
-            // `base + p * step + j < base + (P - 1) * step + cj <= row.len()` and weight index
-            // `j * ldw + o0 + c < (cj - 1) * ldw + o0 + CB <= w.len()`.
-            unsafe {
-                let rp = t.row.as_ptr().add(base);
-                let wp = t.w.as_ptr().add(o0);
-                for j in 0..t.cj {
-                    let wv: [f32; CB] = std::ptr::read_unaligned(wp.add(j * ldw).cast());
-                    for (p, accp) in acc.iter_mut().enumerate() {
-                        let a = *rp.add(p * step + j);
-                        for c in 0..CB {
-                            accp[c] = madd::<FMA>(a, wv[c], accp[c]);
+            if CHECKED {
+                for (p, accp) in acc.iter_mut().enumerate() {
+                    let x = x0 + (p * t.stride) as isize;
+                    if x < 0 || x >= t.w_in as isize {
+                        continue;
+                    }
+                    let px = &t.row[x as usize * t.cj..][..t.cj];
+                    for (j, &a) in px.iter().enumerate() {
+                        let av = V::splat(a);
+                        for (v, accv) in accp.iter_mut().enumerate() {
+                            *accv = V::fma(av, V::load(wp.add(j * ldw + v * V::LANES)), *accv);
                         }
                     }
                 }
+            } else {
+                let base = x0 as usize * t.cj;
+                assert!(x0 >= 0 && base + (P - 1) * step + t.cj <= t.row.len());
+                let rp = t.row.as_ptr().add(base);
+                // A compile-time pixel step turns every input address into one base register
+                // plus an immediate offset, so the P rows need no extra registers.
+                let a = &mut acc;
+                match step {
+                    1 => inner::<V, P, NV, 1>(rp, wp, t.cj, ldw, 1, a),
+                    8 => inner::<V, P, NV, 8>(rp, wp, t.cj, ldw, 8, a),
+                    16 => inner::<V, P, NV, 16>(rp, wp, t.cj, ldw, 16, a),
+                    32 => inner::<V, P, NV, 32>(rp, wp, t.cj, ldw, 32, a),
+                    64 => inner::<V, P, NV, 64>(rp, wp, t.cj, ldw, 64, a),
+                    128 => inner::<V, P, NV, 128>(rp, wp, t.cj, ldw, 128, a),
+                    256 => inner::<V, P, NV, 256>(rp, wp, t.cj, ldw, 256, a),
+                    _ => inner::<V, P, NV, 0>(rp, wp, t.cj, ldw, step, a),
+                }
             }
         }
-    }
-    acc
-}
-
-#[inline(always)]
-fn store<const P: usize, const CB: usize>(
-    acc: &[[f32; CB]],
-    q0: usize,
-    o0: usize,
-    o: &RowOut,
-    out: &mut [f32],
-) {
-    for (p, accp) in acc.iter().enumerate().take(P) {
-        let px = (q0 + p) * o.ostride + o.ophase;
-        let dst = &mut out[px * o.cout + o0..][..CB];
-        for c in 0..CB {
-            let mut v = accp[c];
-            if let Some(b) = o.bias {
-                v += b[o0 + c];
-            }
-            if o.accumulate {
-                v += dst[c];
-            }
-            dst[c] = if o.relu { v.max(0.0) } else { v };
-        }
+        acc
     }
 }
 
+/// The unchecked inner loop of [`block`] for one tap: `acc[p] += in[p * step + j] * w[j]`
+/// over `j < cj`, with `step = STEP` when `STEP > 0`.
+///
+/// # Safety
+/// As [`block`]; `rp` valid for `(P - 1) * step + cj` floats, `wp` for `(cj - 1) * ldw + NV *
+/// LANES`.
 #[inline(always)]
-fn row_cb<const P: usize, const CB: usize, const FMA: bool>(
-    taps: &[Tap],
-    o: &RowOut,
-    o0: usize,
-    out: &mut [f32],
+unsafe fn inner<V: Vf, const P: usize, const NV: usize, const STEP: usize>(
+    rp: *const f32, wp: *const f32, cj: usize, ldw: usize, step: usize, acc: &mut [[V; NV]; P],
 ) {
-    let mut q0 = 0;
-    while q0 + P <= o.nq {
-        let acc = if interior(taps, q0, P) {
-            block::<P, CB, FMA, false>(taps, o.cout, q0, o0)
-        } else {
-            block::<P, CB, FMA, true>(taps, o.cout, q0, o0)
-        };
-        store::<P, CB>(&acc, q0, o0, o, out);
-        q0 += P;
+    let step = if STEP > 0 { STEP } else { step };
+    // SAFETY: forwarded to the caller's guarantee.
+    unsafe {
+        for j in 0..cj {
+            let mut wv = [V::zero(); NV];
+            for (v, w) in wv.iter_mut().enumerate() {
+                *w = V::load(wp.add(j * ldw + v * V::LANES));
+            }
+            for (p, accp) in acc.iter_mut().enumerate() {
+                let av = V::splat(*rp.add(p * step + j));
+                for (accv, &w) in accp.iter_mut().zip(&wv) {
+                    *accv = V::fma(av, w, *accv);
+                }
+            }
+        }
     }
-    while q0 < o.nq {
-        let acc = block::<1, CB, FMA, true>(taps, o.cout, q0, o0);
-        store::<1, CB>(&acc, q0, o0, o, out);
-        q0 += 1;
+}
+
+/// # Safety
+/// As [`block`].
+#[inline(always)]
+unsafe fn store<V: Vf, const P: usize, const NV: usize>(
+    acc: &[[V; NV]; P], q0: usize, o0: usize, o: &RowOut, out: &mut [f32],
+) {
+    let cb = NV * V::LANES;
+    let last = (q0 + P - 1) * o.ostride + o.ophase;
+    assert!(last * o.cout + o0 + cb <= out.len());
+    if let Some(b) = o.bias {
+        assert!(o0 + cb <= b.len());
+    }
+    // SAFETY: the asserts bound every output and bias index (pixels grow with p).
+    unsafe {
+        for (p, accp) in acc.iter().enumerate() {
+            let dst = out.as_mut_ptr().add(((q0 + p) * o.ostride + o.ophase) * o.cout + o0);
+            for (v, &a) in accp.iter().enumerate() {
+                let mut x = a;
+                if let Some(b) = o.bias {
+                    x = V::add(x, V::load(b.as_ptr().add(o0 + v * V::LANES)));
+                }
+                if o.accumulate {
+                    x = V::add(x, V::load(dst.add(v * V::LANES)));
+                }
+                if o.relu {
+                    x = V::relu(x);
+                }
+                x.store(dst.add(v * V::LANES));
+            }
+        }
+    }
+}
+
+/// # Safety
+/// Must run inside code compiled for `V`'s instruction set.
+#[inline(always)]
+unsafe fn row_cb<V: Vf, const P: usize, const NV: usize>(taps: &[Tap], o: &RowOut, o0: usize, out: &mut [f32]) {
+    // SAFETY: forwarded to the caller's guarantee.
+    unsafe {
+        let mut q0 = 0;
+        while q0 + P <= o.nq {
+            let acc = if interior(taps, q0, P) {
+                block::<V, P, NV, false>(taps, o.cout, q0, o0)
+            } else {
+                block::<V, P, NV, true>(taps, o.cout, q0, o0)
+            };
+            store::<V, P, NV>(&acc, q0, o0, o, out);
+            q0 += P;
+        }
+        while q0 < o.nq {
+            let acc = block::<V, 1, NV, true>(taps, o.cout, q0, o0);
+            store::<V, 1, NV>(&acc, q0, o0, o, out);
+            q0 += 1;
+        }
     }
 }
 
@@ -171,16 +215,34 @@ fn conv_row_generic<const FMA: bool, const WIDE: bool>(taps: &[Tap], o: &RowOut,
     let mut o0 = 0;
     while o0 < o.cout {
         let cb = channel_block(o.cout - o0);
-        match (cb, WIDE) {
-            (32, true) => row_cb::<6, 32, FMA>(taps, o, o0, out),
-            (16, true) => row_cb::<12, 16, FMA>(taps, o, o0, out),
-            (8, true) => row_cb::<16, 8, FMA>(taps, o, o0, out),
-            (4, true) => row_cb::<16, 4, FMA>(taps, o, o0, out),
-            (32, false) => row_cb::<3, 32, FMA>(taps, o, o0, out),
-            (16, false) => row_cb::<6, 16, FMA>(taps, o, o0, out),
-            (8, false) => row_cb::<12, 8, FMA>(taps, o, o0, out),
-            (4, false) => row_cb::<12, 4, FMA>(taps, o, o0, out),
-            _ => row_cb::<8, 1, FMA>(taps, o, o0, out),
+        // SAFETY: the dispatcher compiled this instance for AVX-512 (FMA && WIDE), AVX2+FMA
+        // (FMA) or the baseline (neither), and only the matching vector types are used.
+        unsafe {
+            #[cfg(target_arch = "x86_64")]
+            match (cb, FMA, WIDE) {
+                (32, true, true) => row_cb::<Z16, 6, 2>(taps, o, o0, out),
+                (16, true, true) => row_cb::<Z16, 12, 1>(taps, o, o0, out),
+                (8, true, true) => row_cb::<Y8, 16, 1>(taps, o, o0, out),
+                (4, true, true) => row_cb::<X4, 16, 1>(taps, o, o0, out),
+                (32, true, false) => row_cb::<Y8, 3, 4>(taps, o, o0, out),
+                (16, true, false) => row_cb::<Y8, 6, 2>(taps, o, o0, out),
+                (8, true, false) => row_cb::<Y8, 12, 1>(taps, o, o0, out),
+                (4, true, false) => row_cb::<X4, 12, 1>(taps, o, o0, out),
+                (_, true, _) => row_cb::<F1, 8, 1>(taps, o, o0, out),
+                (32, false, _) => row_cb::<S1, 4, 32>(taps, o, o0, out),
+                (16, false, _) => row_cb::<S1, 4, 16>(taps, o, o0, out),
+                (8, false, _) => row_cb::<S1, 4, 8>(taps, o, o0, out),
+                (4, false, _) => row_cb::<S1, 4, 4>(taps, o, o0, out),
+                _ => row_cb::<S1, 4, 1>(taps, o, o0, out),
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            match cb {
+                32 => row_cb::<S1, 4, 32>(taps, o, o0, out),
+                16 => row_cb::<S1, 4, 16>(taps, o, o0, out),
+                8 => row_cb::<S1, 4, 8>(taps, o, o0, out),
+                4 => row_cb::<S1, 4, 4>(taps, o, o0, out),
+                _ => row_cb::<S1, 4, 1>(taps, o, o0, out),
+            }
         }
         o0 += cb;
     }
@@ -220,48 +282,59 @@ pub(crate) struct WgradRow<'a> {
     pub gphase: usize,
 }
 
+/// # Safety
+/// Must run inside code compiled for `V`'s instruction set.
 #[inline(always)]
-fn wgrad_block<const IB: usize, const CB: usize, const FMA: bool>(
-    r: &WgradRow,
-    qa: usize,
-    qb: usize,
-    j0: usize,
-    o0: usize,
-    dw: &mut [f32],
+unsafe fn wgrad_block<V: Vf, const IB: usize, const NV: usize>(
+    r: &WgradRow, qa: usize, qb: usize, j0: usize, o0: usize, dw: &mut [f32],
 ) {
-    let mut acc = [[0.0f32; CB]; IB];
-    if qb > qa {
-        let last_in = ((qb - 1) * r.stride) as isize + r.off;
-        let last_g = (qb - 1) * r.gstride + r.gphase;
-        assert!(((qa * r.stride) as isize + r.off) >= 0);
-        assert!((last_in as usize) * r.cj + j0 + IB <= r.input.len());
-        assert!(last_g * r.cout + o0 + CB <= r.g.len());
-        // SAFETY: indices grow with q; the asserts bound the largest input and gradient
-        // index read (slot qb - 1) and the smallest input index is non-negative.
-        unsafe {
+    let cb = NV * V::LANES;
+    assert!((j0 + IB - 1) * r.cout + o0 + cb <= dw.len());
+    // SAFETY: indices grow with q; the asserts bound the largest input and gradient index read
+    // (slot qb - 1), the smallest input index is non-negative, and `dw` covers the block.
+    unsafe {
+        let mut acc = [[V::zero(); NV]; IB];
+        if qb > qa {
+            let last_in = ((qb - 1) * r.stride) as isize + r.off;
+            let last_g = (qb - 1) * r.gstride + r.gphase;
+            assert!(((qa * r.stride) as isize + r.off) >= 0);
+            assert!((last_in as usize) * r.cj + j0 + IB <= r.input.len());
+            assert!(last_g * r.cout + o0 + cb <= r.g.len());
             let ip = r.input.as_ptr();
             let gp = r.g.as_ptr();
             for q in qa..qb {
                 let xi = ((q * r.stride) as isize + r.off) as usize;
-                let gv: [f32; CB] = std::ptr::read_unaligned(
-                    gp.add((q * r.gstride + r.gphase) * r.cout + o0).cast(),
-                );
+                let g = gp.add((q * r.gstride + r.gphase) * r.cout + o0);
+                let mut gv = [V::zero(); NV];
+                for (v, x) in gv.iter_mut().enumerate() {
+                    *x = V::load(g.add(v * V::LANES));
+                }
                 let a = ip.add(xi * r.cj + j0);
                 for (i, acci) in acc.iter_mut().enumerate() {
-                    let ai = *a.add(i);
-                    for c in 0..CB {
-                        acci[c] = madd::<FMA>(ai, gv[c], acci[c]);
+                    let av = V::splat(*a.add(i));
+                    for (accv, &x) in acci.iter_mut().zip(&gv) {
+                        *accv = V::fma(av, x, *accv);
                     }
                 }
             }
         }
-    }
-    for (i, acci) in acc.iter().enumerate() {
-        let d = &mut dw[(j0 + i) * r.cout + o0..][..CB];
-        for c in 0..CB {
-            d[c] += acci[c];
+        for (i, acci) in acc.iter().enumerate() {
+            let d = dw.as_mut_ptr().add((j0 + i) * r.cout + o0);
+            for (v, &a) in acci.iter().enumerate() {
+                V::add(a, V::load(d.add(v * V::LANES))).store(d.add(v * V::LANES));
+            }
         }
     }
+}
+
+macro_rules! wgrad_ib {
+    ($v:ty, $nv:expr, $ib:expr, $r:expr, $qa:expr, $qb:expr, $j0:expr, $o0:expr, $dw:expr) => {
+        match $ib {
+            8 => wgrad_block::<$v, 8, $nv>($r, $qa, $qb, $j0, $o0, $dw),
+            4 => wgrad_block::<$v, 4, $nv>($r, $qa, $qb, $j0, $o0, $dw),
+            _ => wgrad_block::<$v, 1, $nv>($r, $qa, $qb, $j0, $o0, $dw),
+        }
+    };
 }
 
 #[inline(always)]
@@ -269,31 +342,36 @@ fn wgrad_row_generic<const FMA: bool, const WIDE: bool>(r: &WgradRow, dw: &mut [
     // Slots whose input pixel q * stride + off lies in 0..w_in.
     let s = r.stride as isize;
     let qa = if r.off >= 0 { 0 } else { ((-r.off + s - 1) / s) as usize };
-    let qb_in = if (r.w_in as isize) <= r.off {
-        0
-    } else {
-        ((r.w_in as isize - r.off + s - 1) / s) as usize
-    };
-    let qb = qb_in.min(r.nq);
+    let qb_in = if (r.w_in as isize) <= r.off { 0 } else { ((r.w_in as isize - r.off + s - 1) / s) as usize };
+    let (qa, qb) = (qa, qb_in.min(r.nq));
     let mut o0 = 0;
     while o0 < r.cout {
         let cb = [16, 8, 4, 1].into_iter().find(|&b| b <= r.cout - o0).unwrap_or(1);
         let mut j0 = 0;
         while j0 < r.cj {
             let ib = [8, 4, 1].into_iter().find(|&b| b <= r.cj - j0).unwrap_or(1);
-            match (ib, cb) {
-                (8, 16) => wgrad_block::<8, 16, FMA>(r, qa, qb, j0, o0, dw),
-                (8, 8) => wgrad_block::<8, 8, FMA>(r, qa, qb, j0, o0, dw),
-                (8, 4) => wgrad_block::<8, 4, FMA>(r, qa, qb, j0, o0, dw),
-                (8, _) => wgrad_block::<8, 1, FMA>(r, qa, qb, j0, o0, dw),
-                (4, 16) => wgrad_block::<4, 16, FMA>(r, qa, qb, j0, o0, dw),
-                (4, 8) => wgrad_block::<4, 8, FMA>(r, qa, qb, j0, o0, dw),
-                (4, 4) => wgrad_block::<4, 4, FMA>(r, qa, qb, j0, o0, dw),
-                (4, _) => wgrad_block::<4, 1, FMA>(r, qa, qb, j0, o0, dw),
-                (_, 16) => wgrad_block::<1, 16, FMA>(r, qa, qb, j0, o0, dw),
-                (_, 8) => wgrad_block::<1, 8, FMA>(r, qa, qb, j0, o0, dw),
-                (_, 4) => wgrad_block::<1, 4, FMA>(r, qa, qb, j0, o0, dw),
-                _ => wgrad_block::<1, 1, FMA>(r, qa, qb, j0, o0, dw),
+            // SAFETY: as in `conv_row_generic`, only vector types of the compiled instruction
+            // set are used.
+            unsafe {
+                #[cfg(target_arch = "x86_64")]
+                match (cb, FMA, WIDE) {
+                    (16, true, true) => wgrad_ib!(Z16, 1, ib, r, qa, qb, j0, o0, dw),
+                    (16, true, false) => wgrad_ib!(Y8, 2, ib, r, qa, qb, j0, o0, dw),
+                    (8, true, _) => wgrad_ib!(Y8, 1, ib, r, qa, qb, j0, o0, dw),
+                    (4, true, _) => wgrad_ib!(X4, 1, ib, r, qa, qb, j0, o0, dw),
+                    (_, true, _) => wgrad_ib!(F1, 1, ib, r, qa, qb, j0, o0, dw),
+                    (16, false, _) => wgrad_ib!(S1, 16, ib, r, qa, qb, j0, o0, dw),
+                    (8, false, _) => wgrad_ib!(S1, 8, ib, r, qa, qb, j0, o0, dw),
+                    (4, false, _) => wgrad_ib!(S1, 4, ib, r, qa, qb, j0, o0, dw),
+                    _ => wgrad_ib!(S1, 1, ib, r, qa, qb, j0, o0, dw),
+                }
+                #[cfg(not(target_arch = "x86_64"))]
+                match cb {
+                    16 => wgrad_ib!(S1, 16, ib, r, qa, qb, j0, o0, dw),
+                    8 => wgrad_ib!(S1, 8, ib, r, qa, qb, j0, o0, dw),
+                    4 => wgrad_ib!(S1, 4, ib, r, qa, qb, j0, o0, dw),
+                    _ => wgrad_ib!(S1, 1, ib, r, qa, qb, j0, o0, dw),
+                }
             }
             j0 += ib;
         }

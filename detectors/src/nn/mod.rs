@@ -28,6 +28,7 @@ mod unet_grad;
 #[cfg(test)]
 mod unet_train_tests;
 mod upconv;
+mod vector;
 
 pub use checkpoint::{
     CHECKPOINT_FORMAT, CheckpointMeta, LoadedCheckpoint, METADATA_KEY, load_checkpoint,

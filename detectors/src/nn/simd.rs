@@ -49,12 +49,6 @@ impl Isa {
     }
 }
 
-/// `a * b + c`, fused when `FMA` (then compiled to one instruction inside the FMA variants).
-#[inline(always)]
-pub(crate) fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
-    if FMA { a.mul_add(b, c) } else { a * b + c }
-}
-
 /// Emits a dispatching function `$name` that calls the generic `$generic::<FMA, WIDE>` compiled
 /// for AVX-512 (`<true, true>`: 32 vector registers), AVX2 (`<true, false>`) or the baseline
 /// (`<false, false>`), chosen by the `isa` argument (clamped to what the CPU supports).

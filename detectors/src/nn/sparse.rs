@@ -16,6 +16,8 @@ use super::simd::Isa;
 pub(crate) struct SparseScratch {
     dirty1: Vec<bool>,
     dirty2: Vec<bool>,
+    hits: Vec<bool>,
+    tmp: Vec<bool>,
     patch: Vec<f32>,
     centre: Vec<f32>,
 }
@@ -44,16 +46,22 @@ fn constant_response(
 }
 
 /// `dst[p]` = some pixel within Chebyshev distance 1 of `p` is set in `src`, or `p` is on the
-/// border ring.
-fn dilate_with_border(src: &[bool], h: usize, w: usize, dst: &mut Vec<bool>) {
-    dst.clear();
-    dst.resize(h * w, false);
-    for y in 0..h {
+/// border ring (a separable 3×3 dilation: rows, then columns).
+fn dilate_with_border(src: &[bool], h: usize, w: usize, tmp: &mut Vec<bool>, dst: &mut Vec<bool>) {
+    tmp.clear();
+    tmp.resize(h * w, false);
+    for (s, d) in src.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
         for x in 0..w {
-            let border = y == 0 || x == 0 || y + 1 == h || x + 1 == w;
-            dst[y * w + x] = border
-                || (y.saturating_sub(1)..(y + 2).min(h))
-                    .any(|yy| (x.saturating_sub(1)..(x + 2).min(w)).any(|xx| src[yy * w + xx]));
+            d[x] = s[x] || (x > 0 && s[x - 1]) || (x + 1 < w && s[x + 1]);
+        }
+        d[0] = true;
+        d[w - 1] = true;
+    }
+    dst.clear();
+    dst.resize(h * w, true);
+    for y in 1..h - 1 {
+        for x in 0..w {
+            dst[y * w + x] = tmp[(y - 1) * w + x] || tmp[y * w + x] || tmp[(y + 1) * w + x];
         }
     }
 }
@@ -77,9 +85,12 @@ pub(crate) fn sparse_first_layers(
         return false;
     }
     let v0 = input.iter().copied().fold(f32::INFINITY, f32::min);
-    let hits: Vec<bool> = input.iter().map(|&v| v != v0).collect();
+    let mut hits = std::mem::take(&mut sc.hits);
+    hits.clear();
+    hits.extend(input.iter().map(|&v| v != v0));
     let count = hits.iter().filter(|&&b| b).count();
     if count as f64 > MAX_OCCUPANCY * input.len() as f64 || !v0.is_finite() {
+        sc.hits = hits;
         return false;
     }
     let ((k1, b1), (k2, b2)) = (params[0], params[1]);
@@ -87,8 +98,11 @@ pub(crate) fn sparse_first_layers(
     let c2 = constant_response(isa, s2, &c1, k2, b2, sc);
     let mut dirty1 = std::mem::take(&mut sc.dirty1);
     let mut dirty2 = std::mem::take(&mut sc.dirty2);
-    dilate_with_border(&hits, h, w, &mut dirty1);
-    dilate_with_border(&dirty1, h, w, &mut dirty2);
+    let mut tmp = std::mem::take(&mut sc.tmp);
+    dilate_with_border(&hits, h, w, &mut tmp, &mut dirty1);
+    dilate_with_border(&dirty1, h, w, &mut tmp, &mut dirty2);
+    sc.hits = hits;
+    sc.tmp = tmp;
     let g = Geom { h, w, ho: h, wo: w };
     let [out1, out2] = outs;
     let layer = |s: &Conv2dSpec,

@@ -20,9 +20,11 @@ use super::error::{PetraError, Result, require_positive};
 use super::pairing::{LegEstimate, PairingConfig, PeopleFrame, pair_legs};
 use nalgebra::{Matrix3, Vector3};
 use scanbench_types::{LaserScan, Point2};
+use serde::{Deserialize, Serialize};
 
 /// Baseline parameters (see the module documentation).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct BaselineConfig {
     /// Consecutive points farther apart than this start a new segment, metres.
     pub jump_m: f64,

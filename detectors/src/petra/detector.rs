@@ -8,6 +8,7 @@ use super::postprocess::{PostprocessConfig, people_from_probabilities};
 use super::raster::OccupancyConfig;
 use crate::nn::{Network, Nhwc};
 use scanbench_types::{LaserScan, Pose2};
+use serde::{Deserialize, Serialize};
 
 /// The seam between PeTra and its network: a map of leg logits (pre-sigmoid) for a model input
 /// of the same size.
@@ -38,7 +39,8 @@ impl LegProbabilityModel for crate::nn::UNet {
 }
 
 /// Everything the detector needs to know.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PetraConfig {
     /// Map geometry and rasteriser quirks.
     pub occupancy: OccupancyConfig,

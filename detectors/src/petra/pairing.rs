@@ -2,6 +2,7 @@
 //! midpoint when `min < d < max` (0.10 m < d < 0.50 m).
 
 use scanbench_types::{Point2, Pose2};
+use serde::{Deserialize, Serialize};
 
 /// One leg estimate, metres, in the frame the caller states.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -73,7 +74,8 @@ fn detection(p: Point2, score: f32) -> scanbench_types::Detection {
 }
 
 /// Pairing distances and behaviour.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PairingConfig {
     /// A pair closer than this is not a person, metres (PeTra: 0.10).
     pub min_leg_distance_m: f64,

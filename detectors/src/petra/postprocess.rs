@@ -14,9 +14,11 @@ use super::error::{PetraError, Result};
 use super::grid::GridMap;
 use super::pairing::{LegEstimate, PairingConfig, PeopleFrame, pair_legs};
 use super::raster::OccupancyConfig;
+use serde::{Deserialize, Serialize};
 
 /// How leg pixels are chosen from the probability map.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "mode", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ThresholdMode {
     /// The original: min-max to 0..255 per image, then `> level` (PeTra: 200). The brightest
     /// pixel passes even in an empty scene.
@@ -33,7 +35,8 @@ pub enum ThresholdMode {
 }
 
 /// Post-processing options.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PostprocessConfig {
     /// Leg-pixel selection.
     pub threshold: ThresholdMode,

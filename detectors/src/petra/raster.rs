@@ -24,9 +24,11 @@
 use super::error::{PetraError, Result, require_positive};
 use super::grid::GridMap;
 use scanbench_types::{LaserScan, Point2};
+use serde::{Deserialize, Serialize};
 
 /// Which of the original's quirks to reproduce. [`Default`] is [`PetraCompat::corrected`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PetraCompat {
     /// Beam `i` at `angle_min + angle_increment * (i + 1)` (the original's off-by-one).
     pub beam_index_offset: bool,
@@ -74,7 +76,8 @@ impl Default for PetraCompat {
 }
 
 /// Geometry of the occupancy map.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct OccupancyConfig {
     /// Side of the square map, pixels (even, at least 2).
     pub size_px: usize,

@@ -12,9 +12,11 @@
 use super::error::{PetraError, Result, require_positive};
 use super::kalman::ConstantVelocityKf;
 use scanbench_types::{Detection, Point2, Track};
+use serde::{Deserialize, Serialize};
 
 /// Order in which detections claim tracks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Association {
     /// PeTra: each detection in input order takes its nearest unassigned prediction.
     DetectionOrder,
@@ -24,7 +26,8 @@ pub enum Association {
 }
 
 /// Tracker parameters.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct TrackerConfig {
     /// A detection joins a prediction closer than this, metres (PeTra: 0.50).
     pub gate_m: f64,

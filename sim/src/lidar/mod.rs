@@ -21,6 +21,7 @@
 
 mod config;
 pub mod noise;
+mod rng;
 mod scan;
 
 pub use config::LidarConfig;

@@ -1,5 +1,6 @@
 //! [`Lidar`]: one configured sensor turning exact casts into noisy scans plus truth.
 
+use super::rng::NoiseRng;
 use super::{LidarConfig, LidarError};
 use crate::cast::{BeamTable, CastHit, Caster};
 use crate::scene::Material;
@@ -164,6 +165,8 @@ impl Lidar {
 
     /// The noise model alone: exact `hits` to measured `ranges` (and `intensities` when the
     /// sensor has them), in beam order. See [`super::noise`] for the terms and their order.
+    /// When a random term is on, one `u64` is drawn from `rng` to seed the scan's own noise
+    /// stream ([`super::rng`]); with none on, `rng` is not touched.
     pub fn measure<R: Rng + ?Sized>(
         &self,
         hits: &[CastHit],
@@ -173,7 +176,9 @@ impl Lidar {
     ) {
         let c = &self.cfg;
         let noise = &c.noise;
+        let mut nr = NoiseRng::from_seed(if noise.is_random() { rng.next_u64() } else { 0 });
         let q = if noise.quantise && c.quantisation_m > 0.0 { c.quantisation_m } else { 0.0 };
+        let inv_q = if q > 0.0 { 1.0 / q } else { 0.0 };
         let inv_rmax2 = 1.0 / (c.range_max_m * c.range_max_m);
         ranges.clear();
         intensities.clear();
@@ -198,26 +203,26 @@ impl Lidar {
                 let jump = |o: f64| if o.is_finite() { (o - r).abs() } else { 0.0 };
                 let (jl, jr) = (jump(left), jump(right));
                 let (other, j) = if jl >= jr { (left, jl) } else { (right, jr) };
-                if j > mp.min_jump_m && rng.random::<f64>() < mp.probability {
-                    r += rng.random::<f64>() * (other - r);
+                if j > mp.min_jump_m && nr.uniform() < mp.probability {
+                    r += nr.uniform() * (other - r);
                 }
             }
             let mut reading = r;
             if let Some(d) = &noise.dropout {
                 let p = d.scale * resp.dropout(h.incidence_cos as f64)
                     + d.dark_range_gain * (1.0 - resp.reflectivity) * r * r * inv_rmax2;
-                if rng.random::<f64>() < p {
-                    let nan = d.nan_fraction > 0.0 && rng.random::<f64>() < d.nan_fraction;
+                if nr.uniform() < p {
+                    let nan = d.nan_fraction > 0.0 && nr.uniform() < d.nan_fraction;
                     reading = if nan { f64::NAN } else { f64::INFINITY };
                 }
             }
             if reading.is_finite() {
                 if let Some(s) = &noise.range_sigma {
-                    let z: f64 = rng.sample(StandardNormal);
+                    let z: f64 = nr.sample(StandardNormal);
                     reading += s.sigma_m(r) * z;
                 }
                 if q > 0.0 {
-                    reading = (reading / q).round() * q;
+                    reading = round_to_integer(reading * inv_q) * q;
                 }
                 if reading < c.range_min_m {
                     reading = f64::NEG_INFINITY;
@@ -228,7 +233,7 @@ impl Lidar {
             ranges.push(reading as f32);
             if c.intensities {
                 let v = if reading.is_finite() {
-                    1000.0 * resp.reflectivity * h.incidence_cos as f64 / r.max(0.5).powi(2)
+                    1000.0 * resp.reflectivity * h.incidence_cos as f64 / (r * r).max(0.25)
                 } else {
                     0.0
                 };
@@ -236,6 +241,14 @@ impl Lidar {
             }
         }
     }
+}
+
+/// Nearest integer (ties to even) by the 1.5·2⁵² trick: exact for |t| < 2⁵¹, and without the
+/// libm call `f64::round` becomes on the default x86-64 target.
+#[inline]
+fn round_to_integer(t: f64) -> f64 {
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    if t.abs() < 1e15 { (t + MAGIC) - MAGIC } else { t }
 }
 
 #[cfg(test)]

@@ -166,3 +166,16 @@ fn baseline_ignores_a_pillar_and_an_empty_corridor() {
     let bad = BaselineConfig { min_width_m: 0.5, ..BaselineConfig::default() };
     assert!(GeometricLegDetector::new(bad).is_err());
 }
+
+#[test]
+fn configs_round_trip_through_serde_and_reject_unknown_fields() {
+    let orig = PetraConfig::original();
+    let json = serde_json::to_string(&orig).unwrap();
+    assert_eq!(serde_json::from_str::<PetraConfig>(&json).unwrap(), orig);
+    // Missing fields take the corrected defaults.
+    let partial = r#"{"postprocess": {"threshold": {"mode": "absolute", "probability": 0.3}}}"#;
+    let cfg: PetraConfig = serde_json::from_str(partial).unwrap();
+    assert_eq!(cfg.postprocess.threshold, ThresholdMode::Absolute { probability: 0.3 });
+    assert_eq!(cfg.occupancy, OccupancyConfig::petra());
+    assert!(serde_json::from_str::<PetraConfig>(r#"{"occupancy": {"size": 64}}"#).is_err());
+}
