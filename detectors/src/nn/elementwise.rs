@@ -27,7 +27,7 @@ pub fn upsample_nearest(input: &Nhwc, k: usize) -> Result<Nhwc> {
 
 /// Gradient of [`upsample_nearest`]: each input pixel receives the sum of its `k × k` block.
 pub fn upsample_nearest_backward(grad_out: &Nhwc, k: usize) -> Result<Nhwc> {
-    if k == 0 || grad_out.h % k != 0 || grad_out.w % k != 0 {
+    if k == 0 || !grad_out.h.is_multiple_of(k) || !grad_out.w.is_multiple_of(k) {
         return Err(NnError::InvalidConfig(format!(
             "upsampling gradient {}x{} not divisible by factor {k}",
             grad_out.h, grad_out.w

@@ -11,9 +11,9 @@
 //! instantiated per instruction set by [`crate::nn::simd::dispatch`].
 
 use super::simd::dispatch;
+use super::vector::{F1, S1, Vf};
 #[cfg(target_arch = "x86_64")]
 use super::vector::{X4, Y8, Z16};
-use super::vector::{F1, S1, Vf};
 
 /// One input source of an output row. Output slot `q` reads input pixel `q * stride + off` of
 /// `row` (`w_in` pixels of `cj` channels each, channels-last) and multiplies its channel
@@ -70,7 +70,10 @@ fn interior(taps: &[Tap], q0: usize, p: usize) -> bool {
 /// Must run inside code compiled for `V`'s instruction set; `o0 + NV * LANES <= ldw`.
 #[inline(always)]
 unsafe fn block<V: Vf, const P: usize, const NV: usize, const CHECKED: bool>(
-    taps: &[Tap], ldw: usize, q0: usize, o0: usize,
+    taps: &[Tap],
+    ldw: usize,
+    q0: usize,
+    o0: usize,
 ) -> [[V; NV]; P] {
     // SAFETY: `V` matches the compiled instruction set (caller); reads are bounds-checked
     // below (asserts, or the per-slot test in the checked variant).
@@ -127,7 +130,12 @@ unsafe fn block<V: Vf, const P: usize, const NV: usize, const CHECKED: bool>(
 /// LANES`.
 #[inline(always)]
 unsafe fn inner<V: Vf, const P: usize, const NV: usize, const STEP: usize>(
-    rp: *const f32, wp: *const f32, cj: usize, ldw: usize, step: usize, acc: &mut [[V; NV]; P],
+    rp: *const f32,
+    wp: *const f32,
+    cj: usize,
+    ldw: usize,
+    step: usize,
+    acc: &mut [[V; NV]; P],
 ) {
     let step = if STEP > 0 { STEP } else { step };
     // SAFETY: forwarded to the caller's guarantee.
@@ -151,7 +159,11 @@ unsafe fn inner<V: Vf, const P: usize, const NV: usize, const STEP: usize>(
 /// As [`block`].
 #[inline(always)]
 unsafe fn store<V: Vf, const P: usize, const NV: usize>(
-    acc: &[[V; NV]; P], q0: usize, o0: usize, o: &RowOut, out: &mut [f32],
+    acc: &[[V; NV]; P],
+    q0: usize,
+    o0: usize,
+    o: &RowOut,
+    out: &mut [f32],
 ) {
     let cb = NV * V::LANES;
     let last = (q0 + P - 1) * o.ostride + o.ophase;
@@ -183,7 +195,12 @@ unsafe fn store<V: Vf, const P: usize, const NV: usize>(
 /// # Safety
 /// Must run inside code compiled for `V`'s instruction set.
 #[inline(always)]
-unsafe fn row_cb<V: Vf, const P: usize, const NV: usize>(taps: &[Tap], o: &RowOut, o0: usize, out: &mut [f32]) {
+unsafe fn row_cb<V: Vf, const P: usize, const NV: usize>(
+    taps: &[Tap],
+    o: &RowOut,
+    o0: usize,
+    out: &mut [f32],
+) {
     // SAFETY: forwarded to the caller's guarantee.
     unsafe {
         let mut q0 = 0;
@@ -286,7 +303,12 @@ pub(crate) struct WgradRow<'a> {
 /// Must run inside code compiled for `V`'s instruction set.
 #[inline(always)]
 unsafe fn wgrad_block<V: Vf, const IB: usize, const NV: usize>(
-    r: &WgradRow, qa: usize, qb: usize, j0: usize, o0: usize, dw: &mut [f32],
+    r: &WgradRow,
+    qa: usize,
+    qb: usize,
+    j0: usize,
+    o0: usize,
+    dw: &mut [f32],
 ) {
     let cb = NV * V::LANES;
     assert!((j0 + IB - 1) * r.cout + o0 + cb <= dw.len());
@@ -342,7 +364,11 @@ fn wgrad_row_generic<const FMA: bool, const WIDE: bool>(r: &WgradRow, dw: &mut [
     // Slots whose input pixel q * stride + off lies in 0..w_in.
     let s = r.stride as isize;
     let qa = if r.off >= 0 { 0 } else { ((-r.off + s - 1) / s) as usize };
-    let qb_in = if (r.w_in as isize) <= r.off { 0 } else { ((r.w_in as isize - r.off + s - 1) / s) as usize };
+    let qb_in = if (r.w_in as isize) <= r.off {
+        0
+    } else {
+        ((r.w_in as isize - r.off + s - 1) / s) as usize
+    };
     let (qa, qb) = (qa, qb_in.min(r.nq));
     let mut o0 = 0;
     while o0 < r.cout {

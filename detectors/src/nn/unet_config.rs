@@ -54,7 +54,7 @@ impl UNetConfig {
         let Some(div) = (self.pool as u64).checked_pow(self.depth as u32 - 1) else {
             return bad(format!("pool^(depth-1) overflows in {self:?}"));
         };
-        if self.input_size_px as u64 % div != 0 {
+        if !(self.input_size_px as u64).is_multiple_of(div) {
             return bad(format!(
                 "input {} px not divisible by pool^(depth-1) = {div}",
                 self.input_size_px

@@ -1,5 +1,6 @@
 //! Backward passes against central finite differences (f64 accumulation), and the fused
 //! upsample+convolution against the plain upsample → concatenate → convolve composition.
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
 use super::util::*;
 use crate::nn::{

@@ -1,5 +1,6 @@
 //! The U-Net: sizes and names, the fused graph against a plain composition of the standalone
 //! layers, finite differences through the whole network, and thread-count determinism.
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
 use super::util::*;
 use crate::nn::unet::{LOW_FIRST, Layer};
