@@ -2,6 +2,8 @@
 //! KPIs and the `scanbench` command line.
 
 pub mod cli;
+pub mod experiment;
+mod font;
 pub mod generate;
 pub mod label;
 pub mod score;

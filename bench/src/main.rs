@@ -21,6 +21,8 @@ enum Command {
     Render(scanbench::cli::render::RenderArgs),
     /// Generate a synthetic dataset from a recipe (CSV recordings + manifest).
     Generate(scanbench::cli::generate::GenerateArgs),
+    /// Run an end-to-end experiment (PeTra's bootstrapping refit) and write its report.
+    Experiment(scanbench::cli::experiment::ExperimentArgs),
     /// Join `generate --shard` outputs into the dataset one run would have written.
     Merge(scanbench::cli::generate::MergeArgs),
 }
@@ -32,6 +34,7 @@ fn main() -> anyhow::Result<()> {
         Command::Scan(args) => scanbench::cli::scan::run(args),
         Command::Render(args) => scanbench::cli::render::run(args),
         Command::Generate(args) => scanbench::cli::generate::run(args),
+        Command::Experiment(args) => scanbench::cli::experiment::run(args),
         Command::Merge(args) => scanbench::cli::generate::run_merge(args),
     }
 }

@@ -1,4 +1,5 @@
 //! Subcommands of the `scanbench` binary, one module each, so `main.rs` stays a dispatcher.
+pub mod experiment;
 pub mod generate;
 pub mod render;
 pub mod scan;

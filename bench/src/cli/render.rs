@@ -9,16 +9,12 @@
 //! named, waypoints are crosses, robot mounts small circles with a heading tick.
 
 use super::scan::{Setup, SetupArgs};
+use crate::font::{FONT, ensure_font};
 use anyhow::Context as _;
 use plotters::prelude::*;
-use plotters::style::{FontStyle, register_font};
 use scanbench_sim::scene::{Geometry, Scene};
 use scanbench_types::{HitKind, Point2, Pose2};
 use std::path::PathBuf;
-use std::sync::OnceLock;
-
-const FONT: &str = "DejaVuSans";
-static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 /// Arguments of `scanbench render`.
 #[derive(Debug, clap::Args)]
@@ -35,14 +31,6 @@ pub struct RenderArgs {
     /// Draw the scene only, without a scan.
     #[arg(long)]
     pub no_scan: bool,
-}
-
-fn ensure_font() {
-    static DONE: OnceLock<()> = OnceLock::new();
-    DONE.get_or_init(|| {
-        // The font is compiled in; failing to parse it would be a build defect.
-        register_font(FONT, FontStyle::Normal, FONT_BYTES).ok();
-    });
 }
 
 /// World → pixel mapping.

@@ -4,22 +4,9 @@
 use super::error::{Result, ScoreError};
 use super::petra::PetraReport;
 use super::pr::PrCurve;
+use crate::font::{FONT, ensure_font};
 use plotters::prelude::*;
-use plotters::style::{FontStyle, register_font};
 use std::path::Path;
-use std::sync::OnceLock;
-
-const FONT: &str = "DejaVuSans";
-static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
-
-fn ensure_font() {
-    static DONE: OnceLock<()> = OnceLock::new();
-    DONE.get_or_init(|| {
-        // The font is compiled in; a parse failure would be a build defect, and text would
-        // then be missing rather than the plot failing.
-        register_font(FONT, FontStyle::Normal, FONT_BYTES).ok();
-    });
-}
 
 fn plot_err(path: &Path, e: impl std::fmt::Display) -> ScoreError {
     ScoreError::Io { path: path.to_path_buf(), source: std::io::Error::other(e.to_string()) }

@@ -1,0 +1,127 @@
+//! `scanbench experiment <name>`: the end-to-end reproductions.
+//!
+//! ```text
+//! scanbench experiment petra-bootstrap [--preset ci|standard|paper] [--seed N | --seeds K]
+//!                                      [--out DIR] [--petra-models DIR] [--quiet]
+//! ```
+
+use crate::experiment::petra_bootstrap::{self, Preset, PresetConfig};
+use std::path::PathBuf;
+
+/// Arguments of `scanbench experiment`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ExperimentArgs {
+    /// Which experiment.
+    #[command(subcommand)]
+    pub which: Which,
+}
+
+/// The experiments.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum Which {
+    /// PeTra's bootstrapping refit: CNN_KIO vs CNN_bootstrapping (and CNN_exact, the geometric
+    /// baseline, the published models) on the simulated corridor evaluation.
+    PetraBootstrap(PetraBootstrapArgs),
+}
+
+/// Arguments of `scanbench experiment petra-bootstrap`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PetraBootstrapArgs {
+    /// Size preset: `ci` (minutes; 128² maps at 4 cm, a small U-Net), `standard` (PeTra U-Net,
+    /// under an hour on 2 cores), `paper` (the paper's 57,827 + 16,408 pairs, 30 epochs).
+    #[arg(long, value_enum, default_value_t = Preset::Ci)]
+    pub preset: Preset,
+    /// First seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Number of seeds (seed, seed+1, …), each a full run; the report gives mean and spread.
+    #[arg(long, default_value_t = 1)]
+    pub seeds: u64,
+    /// Output folder (default `results/petra_bootstrap/<preset>`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Folder with the published PeTra models (default: `../shared/petra_models` beside the
+    /// checkout, if present; the rows are skipped, with a note, when it is missing).
+    #[arg(long)]
+    pub petra_models: Option<PathBuf>,
+    /// Print the preset's configuration (JSON) and exit.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Use this configuration (JSON, as `--dry-run` prints it, edited) instead of the preset's.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs `scanbench experiment`.
+pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
+    match args.which {
+        Which::PetraBootstrap(a) => run_petra_bootstrap(a),
+    }
+}
+
+fn default_models() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/petra_models")
+}
+
+fn run_petra_bootstrap(a: PetraBootstrapArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(a.seeds >= 1, "--seeds must be at least 1");
+    let preset = match &a.config {
+        None => PresetConfig::of(a.preset),
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+            serde_json::from_str(&text).map_err(|e| {
+                anyhow::anyhow!("{}: not a preset configuration: {e}", path.display())
+            })?
+        }
+    };
+    let out = a.out.unwrap_or_else(|| {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../results/petra_bootstrap")
+            .join(a.preset.name())
+    });
+    if a.dry_run {
+        println!("{}", serde_json::to_string_pretty(&preset)?);
+        return Ok(());
+    }
+    if a.preset == Preset::Paper && !a.quiet {
+        eprintln!(
+            "preset `paper`: 57,827 + 16,408 simulated pairs at 256², three PeTra U-Nets trained \
+             for 30 epochs each (~5.2 M image-steps). At the fast path's training rate on 2 \
+             cores (results/perf/cnn.md) expect many hours; the `standard` preset is the \
+             practical one."
+        );
+    }
+    let seeds: Vec<u64> = (a.seed..a.seed + a.seeds).collect();
+    let opts = petra_bootstrap::Options {
+        preset,
+        seeds,
+        out: out.clone(),
+        petra_models: Some(a.petra_models.unwrap_or_else(default_models)),
+        progress: !a.quiet,
+    };
+    let results = petra_bootstrap::run(&opts)?;
+    for r in &results {
+        println!("seed {} ({:.0} s):", r.seed, r.wall_s);
+        for row in &r.rows {
+            println!(
+                "  {:<32} MCC {:>7}  FP {:>3}  TN {}  AP@0.3 {:>6}  MOTA {:>7}",
+                row.detector,
+                petra_bootstrap_fmt(row.mcc),
+                row.fp,
+                row.tn,
+                petra_bootstrap_fmt(row.ap_03),
+                petra_bootstrap_fmt(row.mota)
+            );
+        }
+    }
+    println!("report: {}", out.join("report.md").display());
+    Ok(())
+}
+
+fn petra_bootstrap_fmt(v: Option<f64>) -> String {
+    v.map_or_else(|| "undef.".into(), |x| format!("{x:.3}"))
+}

@@ -1,0 +1,4 @@
+//! Experiments: end-to-end reproductions of the source studies, each run from
+//! `scanbench experiment <name>` and writing its report under a folder the user names.
+
+pub mod petra_bootstrap;
