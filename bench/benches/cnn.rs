@@ -4,8 +4,10 @@
 //!
 //! Cases: forward at batch 1 (inference) and one training step at batch 16 (forward, negative
 //! Dice with smoothing 1 on the whole batch, backward, SGD). Stock candle is slow (≈0.3 s per
-//! forward, tens of seconds per training step), so its sample counts are the minimum and its
+//! forward, seconds per image in training), so its sample counts are the minimum and its
 //! training step uses a smaller batch (throughput is reported per image, so images/s compare).
+//! Every case samples flat (the same iteration count per sample): 30 samples for the forward
+//! passes, 10 (criterion's minimum) for the training steps and for stock candle.
 //! After the group, the medians are read back and the ratios to stock candle printed.
 
 use std::hint::black_box;
@@ -13,7 +15,7 @@ use std::time::Duration;
 
 use candle_core::{Device, Tensor, Var};
 use candle_nn::{Conv2d, Conv2dConfig, Module, Optimizer, SGD};
-use criterion::{BenchmarkId, Criterion, Throughput};
+use criterion::{BenchmarkId, Criterion, SamplingMode, Throughput};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use scanbench_detectors::nn::{
@@ -167,6 +169,9 @@ pub fn group(c: &mut Criterion) {
     assert!(diff < 1e-3, "fast and stock U-Nets disagree by {diff}");
 
     let mut g = c.benchmark_group("cnn");
+    // Flat sampling with few samples: a linear sweep of 100 samples would run a 0.2 s training
+    // step thousands of times (and stock candle's 4 s step for hours).
+    g.sampling_mode(SamplingMode::Flat).sample_size(30);
     g.throughput(Throughput::Elements(1));
     g.bench_function(BenchmarkId::new("unet256_forward_b1", "fast"), |b| {
         b.iter(|| black_box(fast.forward(&x1)))
@@ -176,6 +181,7 @@ pub fn group(c: &mut Criterion) {
         b.iter(|| black_box(fast.forward(&x1)))
     });
     fast.set_sparse_input(true);
+    g.sample_size(10);
     g.throughput(Throughput::Elements(TRAIN_BATCH as u64));
     let mut grad = Nhwc::default();
     g.bench_function(BenchmarkId::new("unet256_train_b16", "fast"), |b| {

@@ -7,7 +7,7 @@
 //!
 //! Throughput is frames, so criterion's element rate is frames/s on one thread.
 
-use criterion::{Criterion, Throughput};
+use criterion::{Criterion, SamplingMode, Throughput};
 use scanbench::generate::write_recording;
 use scanbench_sim::record::Simulator;
 use scanbench_sim::scenario::recipe::{Overrides, Recipe};
@@ -23,7 +23,9 @@ pub fn group(c: &mut Criterion) {
     let scenario = recipe.scenario(1, 0, ov).expect("scenario");
     let mut g = c.benchmark_group("generate");
     g.throughput(Throughput::Elements(u64::from(FRAMES)));
-    g.sample_size(10);
+    // Flat: a recording written is tens of milliseconds; a linear sweep of 10 samples (55
+    // iterations) overruns a short measurement time.
+    g.sample_size(10).sampling_mode(SamplingMode::Flat);
     g.bench_function("simulate", |b| {
         b.iter(|| {
             let sim = Simulator::new(&scenario).expect("valid");

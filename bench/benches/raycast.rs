@@ -6,7 +6,11 @@
 //! next of a fixed cycle of sensor poses (the scene's robot mounts with its sensor mount, then
 //! seeded poses on free floor), so no caster profits from an unchanged pose. Single-threaded.
 //! The headline case is `urg_04lx_682/leon_home_apartment_8legs/fast` (target 4 µs per scan)
-//! and `.../fast_noisy_scan` (target 10 µs); results go to `results/perf/raycast.md`.
+//! and `.../fast_noisy_scan` (target 10 µs); results go to `results/perf/raycast.md`. For the
+//! `_8legs` cases, `.../noise_<terms>` time [`Lidar::measure`] alone on precomputed exact hits
+//! with all, none or one of the noise terms on, and `.../fast_scan_into_noise_off` the whole
+//! `scan_into` (cast, REP-117 limits, truth) with every term off, so the noisy scan's time can
+//! be split into cast, noise model and bookkeeping.
 
 use criterion::{Criterion, Throughput};
 use rand::rngs::StdRng;
@@ -15,7 +19,7 @@ use scanbench_sim::cast::fast::FastCaster;
 use scanbench_sim::cast::rapier::RapierCaster;
 use scanbench_sim::cast::reference::ReferenceCaster;
 use scanbench_sim::cast::{CastHit, Caster};
-use scanbench_sim::lidar::{Lidar, LidarConfig, ScanBuffers};
+use scanbench_sim::lidar::{Lidar, LidarConfig, NoiseConfig, ScanBuffers};
 use scanbench_sim::plane::{Disc, PlanarScene};
 use scanbench_sim::scene::Scene;
 use scanbench_sim::world::World;
@@ -139,6 +143,7 @@ pub fn group(c: &mut Criterion) {
             if case.name.ends_with("_8legs") {
                 bench_moving_legs(&mut g, &prefix, case, &exact);
                 bench_noisy_scan(&mut g, &prefix, case, cfg.clone());
+                bench_noise_terms(&mut g, &prefix, case, &cfg);
             }
         }
     }
@@ -186,6 +191,65 @@ fn bench_noisy_scan(
     let mut buf = ScanBuffers::default();
     let mut k = 0;
     g.bench_function(format!("{prefix}/fast_noisy_scan"), |b| {
+        b.iter(|| {
+            k = (k + 1) % case.poses.len();
+            let stamp_s = 0.1 * k as f64;
+            lidar.scan_into(&mut fast, black_box(case.poses[k]), stamp_s, &mut rng, &mut buf);
+            black_box(&buf.scan);
+        })
+    });
+}
+
+/// [`Lidar::measure`] alone on the exact hits of the case's poses (precomputed with the fast
+/// caster), with the preset's noise terms all on, all off, or one at a time; and the whole
+/// [`Lidar::scan_into`] with every term off.
+fn bench_noise_terms(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    prefix: &str,
+    case: &Case,
+    cfg: &LidarConfig,
+) {
+    let full = cfg.noise;
+    let off = NoiseConfig::off();
+    let variants = [
+        ("noise_all", full),
+        ("noise_none", off),
+        ("noise_mixed_pixel_only", NoiseConfig { mixed_pixel: full.mixed_pixel, ..off }),
+        ("noise_dropout_only", NoiseConfig { dropout: full.dropout, ..off }),
+        ("noise_range_sigma_only", NoiseConfig { range_sigma: full.range_sigma, ..off }),
+        ("noise_quantise_only", NoiseConfig { quantise: full.quantise, ..off }),
+    ];
+    let exact = Lidar::new(cfg.clone().without_noise()).expect("valid preset");
+    let mut fast = FastCaster::with_scene(&case.planar);
+    let hits: Vec<Vec<CastHit>> = case
+        .poses
+        .iter()
+        .map(|&p| {
+            let mut out = Vec::new();
+            fast.cast_scan(p, exact.beam_table(), cfg.range_max_m, &mut out);
+            out
+        })
+        .collect();
+    for (name, noise) in variants {
+        let lidar = Lidar::new(LidarConfig { noise, ..cfg.clone() })
+            .expect("valid preset")
+            .with_materials(&case.scene.materials);
+        let mut rng = StdRng::seed_from_u64(7);
+        let (mut ranges, mut intensities) = (Vec::new(), Vec::new());
+        let mut k = 0;
+        g.bench_function(format!("{prefix}/{name}"), |b| {
+            b.iter(|| {
+                k = (k + 1) % hits.len();
+                lidar.measure(black_box(&hits[k]), &mut rng, &mut ranges, &mut intensities);
+                black_box(&ranges);
+            })
+        });
+    }
+    let lidar = exact.with_materials(&case.scene.materials);
+    let mut rng = StdRng::seed_from_u64(7);
+    let mut buf = ScanBuffers::default();
+    let mut k = 0;
+    g.bench_function(format!("{prefix}/fast_scan_into_noise_off"), |b| {
         b.iter(|| {
             k = (k + 1) % case.poses.len();
             let stamp_s = 0.1 * k as f64;

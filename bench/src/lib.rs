@@ -5,5 +5,6 @@ pub mod cli;
 pub mod experiment;
 mod font;
 pub mod generate;
+pub mod kpi;
 pub mod label;
 pub mod score;

@@ -23,6 +23,8 @@ enum Command {
     Generate(scanbench::cli::generate::GenerateArgs),
     /// Run an end-to-end experiment (PeTra's bootstrapping refit) and write its report.
     Experiment(scanbench::cli::experiment::ExperimentArgs),
+    /// Rerun the `ci` presets and check their KPIs against `results/kpi/baseline.toml`.
+    Kpi(scanbench::cli::kpi::KpiArgs),
     /// Join `generate --shard` outputs into the dataset one run would have written.
     Merge(scanbench::cli::generate::MergeArgs),
 }
@@ -35,6 +37,7 @@ fn main() -> anyhow::Result<()> {
         Command::Render(args) => scanbench::cli::render::run(args),
         Command::Generate(args) => scanbench::cli::generate::run(args),
         Command::Experiment(args) => scanbench::cli::experiment::run(args),
+        Command::Kpi(args) => scanbench::cli::kpi::run(args),
         Command::Merge(args) => scanbench::cli::generate::run_merge(args),
     }
 }

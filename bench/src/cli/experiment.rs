@@ -50,6 +50,10 @@ pub struct PetraBootstrapArgs {
     /// Use this configuration (JSON, as `--dry-run` prints it, edited) instead of the preset's.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Also run the KIO ablation per seed: tag error 0 / 15 / 30 / 60 cm and 2 tags vs one per
+    /// person, each a CNN trained and scored on the corridor (six more trainings).
+    #[arg(long)]
+    pub ablation: bool,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
@@ -102,6 +106,7 @@ fn run_petra_bootstrap(a: PetraBootstrapArgs) -> anyhow::Result<()> {
         out: out.clone(),
         petra_models: Some(a.petra_models.unwrap_or_else(default_models)),
         progress: !a.quiet,
+        ablation: a.ablation,
     };
     let results = petra_bootstrap::run(&opts)?;
     for r in &results {

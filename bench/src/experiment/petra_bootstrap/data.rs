@@ -6,7 +6,9 @@ use super::preset::SetSize;
 use anyhow::Context;
 use indicatif::ProgressBar;
 use rayon::prelude::*;
+use scanbench_sim::agents::{Rtls, RtlsConfig, RtlsTag};
 use scanbench_sim::record::Simulator;
+use scanbench_sim::scenario::derive_seed;
 use scanbench_sim::scenario::recipe::{Overrides, Recipe};
 use scanbench_types::{LaserScan, Point2, Pose2, ScanTruth};
 use std::collections::BTreeMap;
@@ -52,6 +54,34 @@ pub struct FrameData {
     /// The latest KIO RTLS estimate of each tag, projected into the laser frame with the
     /// robot's localisation (PeTra's labelling step; an external sensor, not the truth).
     pub tags_in_laser: Vec<Point2>,
+    /// For the ablation: a second RTLS that tags *every* person (mean error 0.30 m), as the
+    /// person's true centre and the RTLS error, both in the laser frame, in person order. A
+    /// reading with `k` times the error is `truth + k · error`, exactly the model's reading
+    /// at `k · 0.30` m mean error (the error scales linearly with its calibrated scale).
+    pub rtls_all: Vec<TagSample>,
+}
+
+/// One person's RTLS sample for the ablation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TagSample {
+    /// Person id.
+    pub person: u32,
+    /// True centre, laser frame.
+    pub truth_in_laser: Point2,
+    /// RTLS error (reading − truth) rotated into the laser frame.
+    pub error_in_laser: Point2,
+}
+
+impl FrameData {
+    /// Tag positions for an RTLS with `error_scale` × the 0.30 m mean error carrying at most
+    /// `max_tags` tags (the first people by id).
+    pub fn scaled_tags(&self, error_scale: f64, max_tags: usize) -> Vec<Point2> {
+        self.rtls_all
+            .iter()
+            .take(max_tags)
+            .map(|t| t.truth_in_laser + t.error_in_laser * error_scale)
+            .collect()
+    }
 }
 
 /// One recording's kept frames.
@@ -96,6 +126,20 @@ pub fn simulate(
         .collect()
 }
 
+/// An RTLS with one tag per person of the scenario (for the tag-count and error ablation).
+fn everyone_rtls(sim: &Simulator, seed: u64) -> anyhow::Result<Rtls> {
+    let r = sim.resolved();
+    let tags: Vec<RtlsTag> = r
+        .people
+        .iter()
+        .enumerate()
+        .map(|(k, p)| RtlsTag { tag_id: k as u32 + 1, person: p.id })
+        .collect();
+    let config = RtlsConfig { max_tags: tags.len().max(1), ..RtlsConfig::default() };
+    let b = r.scene.bounds;
+    Ok(Rtls::new(config, tags, b.min, b.max, derive_seed(seed, 0xAB1A))?)
+}
+
 fn simulate_one(
     scenario: &scanbench_sim::scenario::Scenario,
     stride: u32,
@@ -105,11 +149,16 @@ fn simulate_one(
         Simulator::new(scenario).with_context(|| format!("scenario `{}`", scenario.name))?;
     let sensor_in_base = sim.resolved().sensor_in_base;
     let mut latest_tag: BTreeMap<u32, Point2> = BTreeMap::new();
+    let mut all_rtls = everyone_rtls(&sim, scenario.seed)?;
+    let mut latest_all: BTreeMap<u32, Point2> = BTreeMap::new();
     let mut frames = Vec::new();
     while let Some(frame) = sim.next_frame()? {
         bar.inc(1);
         for reading in &frame.rtls {
             latest_tag.insert(reading.tag_id, reading.position);
+        }
+        for reading in all_rtls.poll(frame.stamp_s, &frame.truth.people)? {
+            latest_all.insert(reading.person, reading.position);
         }
         if frame.index % stride != 0 {
             continue;
@@ -134,10 +183,24 @@ fn simulate_one(
             .values()
             .map(|&p| truth.sensor_pose_in_world.inverse_transform_point(p))
             .collect();
+        let to_laser = truth.sensor_pose_in_world;
+        let rtls_all = truth
+            .people
+            .iter()
+            .filter_map(|p| {
+                let reading = *latest_all.get(&p.id)?;
+                Some(TagSample {
+                    person: p.id,
+                    truth_in_laser: to_laser.inverse_transform_point(p.center),
+                    error_in_laser: (reading - p.center).rotated(-to_laser.yaw_rad),
+                })
+            })
+            .collect();
         frames.push(FrameData {
             robot: RobotView { scan: frame.robot.scan, laser_in_odom },
             truth: FrameTruth { people, scan: truth.scan.clone() },
             tags_in_laser,
+            rtls_all,
         });
     }
     Ok(RecordingData { name: scenario.name.clone(), frames })

@@ -10,6 +10,7 @@
 //!    PeTra models as reference rows when `../shared/petra_models` is there;
 //! 7. write tables, plots and a report.
 
+mod ablation;
 mod data;
 mod evaluate;
 mod labels;
@@ -21,7 +22,8 @@ mod train;
 #[cfg(test)]
 mod tests;
 
-pub use data::{FrameData, FrameTruth, RecordingData, RobotView, TruthPerson, simulate};
+pub use ablation::{AblationRow, run_ablation};
+pub use data::{FrameData, FrameTruth, RecordingData, RobotView, TagSample, TruthPerson, simulate};
 pub use evaluate::{CnnDetector, Detected, EvalConfig, EvalOutcome, PeopleDetector, evaluate};
 pub use labels::{FrameRef, SparseMaps, SparsePair, bootstrap_set, exact_set, kio_set};
 pub use preset::{Preset, PresetConfig, Schedule, SetSize};

@@ -123,19 +123,21 @@ impl PresetConfig {
                 preset,
                 occupancy: OccupancyConfig::petra(),
                 unet: UNetConfig::petra(),
+                // All 81 / 42 recordings of the paper's sets, 12 s each, every 6th scan kept
+                // (1,620 and 840 scans): about 15 minutes a seed on 2 cores.
                 petra_v1: SetSize {
                     recordings: Some(81),
-                    frames_per_recording: Some(300),
+                    frames_per_recording: Some(120),
                     stride: 6,
                 },
                 petra_v2: SetSize {
                     recordings: Some(42),
-                    frames_per_recording: Some(300),
+                    frames_per_recording: Some(120),
                     stride: 6,
                 },
                 corridor_eval: corridor,
                 schedule: Schedule {
-                    epochs: 6,
+                    epochs: 5,
                     batch_size: 16,
                     learning_rate: 1e-3,
                     val_fraction: 0.2,

@@ -41,6 +41,8 @@ pub struct Options {
     pub petra_models: Option<PathBuf>,
     /// Progress bars and stage lines on stderr.
     pub progress: bool,
+    /// Also run the KIO ablation (tag error and tag count), six more trainings per seed.
+    pub ablation: bool,
 }
 
 /// What one seed produced.
@@ -50,6 +52,8 @@ pub struct SeedResult {
     pub seed: u64,
     /// One row per detector.
     pub rows: Vec<KpiRow>,
+    /// The ablation's rows, when it ran.
+    pub ablation: Option<Vec<super::ablation::AblationRow>>,
     /// Wall time, seconds.
     pub wall_s: f64,
 }
@@ -205,16 +209,24 @@ fn run_seed(opts: &Options, seed: u64, dir: &Path) -> anyhow::Result<SeedResult>
     let corridor_exact = exact_set(&corridor, &all_frames, &geo)?;
     let pixels: Vec<PixelScores> =
         cnns.iter().map(|c| pixel_scores(c, &corridor_exact)).collect::<anyhow::Result<_>>()?;
+    let ablation = if opts.ablation {
+        let rows =
+            super::ablation::run_ablation(cfg, seed, &v1, &v2, &corridor, dir, opts.progress)?;
+        st.say("ablation done");
+        Some(rows)
+    } else {
+        None
+    };
     let written =
         Written { cnns: &cnns[..], pixels: &pixels, evals: &evals, rows: &rows, notes: &notes };
     write_seed(dir, opts, seed, &written, kio.label_fraction())?;
     let wall_s = st.started.elapsed().as_secs_f64();
     write_timing(dir, &cnns, wall_s)?;
     st.say(&format!("wrote {}", dir.display()));
-    Ok(SeedResult { seed, rows, wall_s })
+    Ok(SeedResult { seed, rows, ablation, wall_s })
 }
 
-fn cnn_detector(cnn: &TrainedCnn, cfg: &PresetConfig) -> anyhow::Result<CnnDetector> {
+pub(super) fn cnn_detector(cnn: &TrainedCnn, cfg: &PresetConfig) -> anyhow::Result<CnnDetector> {
     let petra = PetraConfig {
         occupancy: cfg.occupancy,
         postprocess: PostprocessConfig {

@@ -118,6 +118,7 @@ fn micro_run_writes_a_report_and_repeats_byte_for_byte() {
             out: out.clone(),
             petra_models: None,
             progress: false,
+            ablation: false,
         };
         let res = run(&opts).unwrap();
         (out, res)
@@ -160,10 +161,41 @@ fn bad_configurations_are_refused() {
         out: std::env::temp_dir().join("scanbench-pb-never"),
         petra_models: None,
         progress: false,
+        ablation: false,
     };
     let err = run(&opts).unwrap_err().to_string();
     assert!(err.contains("U-Net input 128 px but occupancy map 64 px"), "{err}");
     let bad = SetSize { recordings: Some(1), frames_per_recording: Some(2), stride: 0 };
     assert!(simulate("petra_v1", 0, bad, &ProgressBar::hidden()).is_err());
     assert!(simulate("no_such_recipe", 0, micro().petra_v1, &ProgressBar::hidden()).is_err());
+}
+
+#[test]
+fn ablation_tags_scale_the_rtls_error_and_cap_the_count() {
+    let size = SetSize { recordings: Some(4), frames_per_recording: Some(30), stride: 3 };
+    let recs = simulate("petra_v2", 4, size, &ProgressBar::hidden()).unwrap();
+    let frames: Vec<&FrameData> = recs.iter().flat_map(|r| &r.frames).collect();
+    let (mut sum, mut n) = (0.0, 0);
+    for f in &frames {
+        // One tag per person (petra_v2 has 2-4 people, none tagged by the recipe).
+        assert_eq!(f.rtls_all.len(), f.truth.people.len());
+        assert!(f.tags_in_laser.is_empty(), "petra_v2 people carry no KIO tags");
+        for (t, p) in f.rtls_all.iter().zip(&f.truth.people) {
+            assert_eq!(t.person, p.id);
+            assert!(t.truth_in_laser.dist(p.in_laser) < 1e-9);
+            sum += t.error_in_laser.norm();
+            n += 1;
+        }
+        let exact = f.scaled_tags(0.0, usize::MAX);
+        assert!(exact.iter().zip(&f.rtls_all).all(|(a, t)| a.dist(t.truth_in_laser) < 1e-12));
+        let doubled = f.scaled_tags(2.0, 2);
+        assert_eq!(doubled.len(), f.rtls_all.len().min(2));
+        for (d, t) in doubled.iter().zip(&f.rtls_all) {
+            let err = d.dist(t.truth_in_laser);
+            assert!((err - 2.0 * t.error_in_laser.norm()).abs() < 1e-9);
+        }
+    }
+    let mean = sum / n as f64;
+    // The model is calibrated to 0.30 m over the whole map; a few recordings sample part of it.
+    assert!((0.1..0.6).contains(&mean), "mean RTLS error {mean} m");
 }
