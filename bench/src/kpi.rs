@@ -109,7 +109,9 @@ pub fn compare(baseline: &Baseline, measured: &BTreeMap<String, Option<f64>>) ->
             out.push(Failure { name: name.clone(), reason });
         }
     }
-    for name in measured.keys().filter(|n| !baseline.kpis.contains_key(*n)) {
+    // A KPI undefined now and absent from the baseline (undefined when it was written) is fine.
+    for (name, _) in measured.iter().filter(|(n, v)| v.is_some() && !baseline.kpis.contains_key(*n))
+    {
         out.push(Failure { name: name.clone(), reason: "measured but not in the baseline".into() });
     }
     out
@@ -146,7 +148,7 @@ pub fn read_baseline(path: &Path) -> anyhow::Result<Baseline> {
 
 /// Where the committed baseline lives.
 pub fn default_baseline_path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../results/kpi/baseline.toml")
+    crate::cli::experiment::workspace_root().join("results/kpi/baseline.toml")
 }
 
 #[cfg(test)]
@@ -197,5 +199,12 @@ mod tests {
         assert!(f[1].reason.contains("outside"), "{}", f[1].reason);
         let undefined = BTreeMap::from([("petra_bootstrap.CNN_KIO.mcc".to_string(), None)]);
         assert!(compare(&b, &undefined).iter().any(|x| x.reason.contains("undefined")));
+        // Undefined in the baseline (so left out) and undefined again: not a failure.
+        let still = BTreeMap::from([
+            ("petra_bootstrap.CNN_KIO.mcc".to_string(), Some(-0.25)),
+            ("petra_bootstrap.CNN_KIO.fp".to_string(), Some(10.0)),
+            ("petra_bootstrap.CNN_KIO.idf1".to_string(), None),
+        ]);
+        assert!(compare(&b, &still).is_empty());
     }
 }

@@ -66,8 +66,14 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     }
 }
 
+/// The checkout's root folder (the workspace this binary was built from).
+pub fn workspace_root() -> PathBuf {
+    let bench = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    bench.parent().unwrap_or(bench).to_path_buf()
+}
+
 fn default_models() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/petra_models")
+    workspace_root().join("../shared/petra_models")
 }
 
 fn run_petra_bootstrap(a: PetraBootstrapArgs) -> anyhow::Result<()> {
@@ -82,11 +88,9 @@ fn run_petra_bootstrap(a: PetraBootstrapArgs) -> anyhow::Result<()> {
             })?
         }
     };
-    let out = a.out.unwrap_or_else(|| {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("../results/petra_bootstrap")
-            .join(a.preset.name())
-    });
+    let out = a
+        .out
+        .unwrap_or_else(|| workspace_root().join("results/petra_bootstrap").join(a.preset.name()));
     if a.dry_run {
         println!("{}", serde_json::to_string_pretty(&preset)?);
         return Ok(());

@@ -4,7 +4,7 @@
 use super::error::{Result, ScoreError};
 use super::petra::PetraReport;
 use super::pr::PrCurve;
-use crate::font::{FONT, ensure_font};
+use crate::font::{FONT, draw_legend, ensure_font};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -64,13 +64,7 @@ pub fn petra_recordings_png(report: &PetraReport, title: &str, path: &Path) -> R
             .label(*label)
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled()));
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 12))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| plot_err(path, e))?;
+    draw_legend(&mut chart, SeriesLabelPosition::MiddleRight).map_err(|e| plot_err(path, e))?;
     root.present().map_err(|e| plot_err(path, e))
 }
 
@@ -106,14 +100,7 @@ pub fn pr_curves_png(curves: &[(&str, &PrCurve)], title: &str, path: &Path) -> R
             .label(*name)
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .label_font((FONT, 12))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| plot_err(path, e))?;
+    draw_legend(&mut chart, SeriesLabelPosition::LowerLeft).map_err(|e| plot_err(path, e))?;
     root.present().map_err(|e| plot_err(path, e))
 }
 

@@ -13,7 +13,7 @@ use super::preset::PresetConfig;
 use super::report::{KpiRow, csv_of, fmt, png_atomic, write_atomic};
 use super::run::cnn_detector;
 use super::train::train_cnn;
-use crate::font::{FONT, ensure_font};
+use crate::font::{FONT, draw_legend, ensure_font};
 use crate::label::{KioConfig, kio_labels};
 use plotters::prelude::*;
 use scanbench_detectors::petra::OccupancyConfig;
@@ -173,12 +173,7 @@ fn ablation_png(rows: &[AblationRow], path: &Path) -> anyhow::Result<()> {
             chart.draw_series(std::iter::once(marker))?;
         }
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 12))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
+    draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
     root.present()?;
     Ok(())
 }

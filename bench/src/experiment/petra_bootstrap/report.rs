@@ -3,7 +3,7 @@
 
 use super::evaluate::EvalOutcome;
 use super::train::TrainedCnn;
-use crate::font::{FONT, ensure_font};
+use crate::font::{FONT, draw_legend, ensure_font};
 use crate::score::petra::{ConfusionMatrix, PetraKpis};
 use crate::score::plot::{petra_recordings_png, pr_curves_png};
 use anyhow::Context;
@@ -180,12 +180,7 @@ pub fn training_png(cnns: &[&TrainedCnn], path: &Path) -> anyhow::Result<()> {
             .label(c.name.clone())
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 12))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
+    draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
     root.present()?;
     Ok(())
 }
@@ -228,12 +223,7 @@ pub fn kpis_png(rows: &[KpiRow], path: &Path) -> anyhow::Result<()> {
             .label(*label)
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled()));
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 12))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
+    draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
     root.present()?;
     Ok(())
 }
