@@ -1,4 +1,5 @@
 //! End-to-end tests across crates: one integration-test binary with a module per concern.
 
+mod golden;
 mod score;
 mod world;

@@ -76,6 +76,7 @@ pub fn measure(
         petra_models: None,
         progress,
         ablation: false,
+        resume: false,
     };
     let results = petra_bootstrap::run(&opts)?;
     Ok(kpis_of(&results[0].rows))

@@ -54,6 +54,10 @@ pub struct PetraBootstrapArgs {
     /// person, each a CNN trained and scored on the corridor (six more trainings).
     #[arg(long)]
     pub ablation: bool,
+    /// Keep the seeds that a previous run into `--out` with the same configuration completed
+    /// (their rows are read back) and run only the others; the summary covers all.
+    #[arg(long)]
+    pub resume: bool,
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
@@ -111,6 +115,7 @@ fn run_petra_bootstrap(a: PetraBootstrapArgs) -> anyhow::Result<()> {
         petra_models: Some(a.petra_models.unwrap_or_else(default_models)),
         progress: !a.quiet,
         ablation: a.ablation,
+        resume: a.resume,
     };
     let results = petra_bootstrap::run(&opts)?;
     for r in &results {

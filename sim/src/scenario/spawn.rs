@@ -1,5 +1,6 @@
 //! Drawing free start spots for people at random in an area.
 
+use super::derive_seed;
 use crate::plane::PlanarScene;
 use crate::scene::polygon;
 use rand::rngs::StdRng;
@@ -26,9 +27,29 @@ pub fn obstacle_distance_m(scene: &PlanarScene, p: Point2) -> f64 {
     seg.chain(disc).fold(f64::INFINITY, f64::min)
 }
 
+/// Whole placements tried before giving up: one person at a time is greedy, so a crowded room
+/// can fail with one draw order and succeed with another.
+const PLACEMENT_ATTEMPTS: u64 = 16;
+
 /// `count` poses inside `area`, clear of obstacles, of `taken` spots, of each other and of the
-/// robot, with random facings; `None` when 200 draws per person do not find room.
+/// robot, with random facings; `None` when no placement is found ([`PLACEMENT_ATTEMPTS`]
+/// placements from seeds derived from `seed`, the first from `seed` itself, each with 200
+/// draws per person).
 pub fn free_spots(
+    area: &[Point2],
+    obstacles: &PlanarScene,
+    taken: &[Point2],
+    robot: Point2,
+    count: usize,
+    seed: u64,
+) -> Option<Vec<Pose2>> {
+    (0..PLACEMENT_ATTEMPTS).find_map(|attempt| {
+        let seed = if attempt == 0 { seed } else { derive_seed(seed, attempt) };
+        place_once(area, obstacles, taken, robot, count, seed)
+    })
+}
+
+fn place_once(
     area: &[Point2],
     obstacles: &PlanarScene,
     taken: &[Point2],

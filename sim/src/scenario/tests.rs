@@ -154,3 +154,18 @@ fn expansion_is_deterministic_and_prefix_stable() {
     assert!(tiny.iter().all(|s| s.frames == Some(5)));
     assert!(Recipe::builtin("petra_v9").is_err());
 }
+
+#[test]
+fn crowded_rooms_are_placed_by_retrying_the_whole_placement() {
+    // This recording (4 people in the bedroom) could not be placed with one greedy pass.
+    let recipe = Recipe::builtin("petra_v2").unwrap();
+    let overrides = Overrides { recordings: Some(18), frames_per_recording: Some(2) };
+    let scenario = recipe.scenario(derive_seed(2, 2), 4, overrides).unwrap();
+    let resolved = scenario.resolve().unwrap();
+    assert_eq!(resolved.people.len(), scenario.crowd.as_ref().unwrap().count as usize);
+    for (i, a) in resolved.people.iter().enumerate() {
+        for b in &resolved.people[i + 1..] {
+            assert!(a.start.translation().dist(b.start.translation()) > spawn::PERSON_SPACING_M);
+        }
+    }
+}

@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// One detector's headline numbers (a row of `kpis.csv`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct KpiRow {
     /// Detector.
     pub detector: String,
@@ -112,6 +112,15 @@ pub fn png_atomic(
     let tmp: PathBuf = path.with_file_name(format!(".tmp-{name}"));
     draw(&tmp).with_context(|| format!("drawing {}", path.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
+}
+
+/// Rows read back from a CSV that [`csv_of`] wrote.
+pub fn rows_of_csv<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<Vec<T>> {
+    let mut r =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    r.deserialize()
+        .collect::<Result<Vec<T>, _>>()
+        .with_context(|| format!("{}: malformed rows", path.display()))
 }
 
 /// CSV of serialisable rows.

@@ -43,6 +43,8 @@ pub struct Options {
     pub progress: bool,
     /// Also run the KIO ablation (tag error and tag count), six more trainings per seed.
     pub ablation: bool,
+    /// Keep seeds a previous run with the same configuration completed (read their rows back).
+    pub resume: bool,
 }
 
 /// What one seed produced.
@@ -101,10 +103,48 @@ pub fn run(opts: &Options) -> anyhow::Result<Vec<SeedResult>> {
     for &seed in &opts.seeds {
         let dir = opts.out.join(format!("seed_{seed}"));
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        results.push(run_seed(opts, seed, &dir)?);
+        let done = if opts.resume { finished_seed(opts, seed, &dir)? } else { None };
+        let result = match done {
+            Some(r) => r,
+            None => run_seed(opts, seed, &dir)?,
+        };
+        results.push(result);
     }
     write_atomic(&opts.out.join("report.md"), summary(opts, &results).as_bytes())?;
     Ok(results)
+}
+
+/// A seed's result read back from its folder, when a previous run with the same configuration
+/// completed it (`config.json` equal, `kpis.csv` and, if asked for, `ablation.csv` present).
+fn finished_seed(opts: &Options, seed: u64, dir: &Path) -> anyhow::Result<Option<SeedResult>> {
+    let same_config = std::fs::read(dir.join("config.json"))
+        .is_ok_and(|c| c == config_json(opts, seed).unwrap_or_default().as_bytes());
+    let kpis = dir.join("kpis.csv");
+    let ablation = dir.join("ablation.csv");
+    if !same_config || !kpis.is_file() || (opts.ablation && !ablation.is_file()) {
+        return Ok(None);
+    }
+    let rows = super::report::rows_of_csv(&kpis)?;
+    let ablation = if opts.ablation { Some(super::report::rows_of_csv(&ablation)?) } else { None };
+    if opts.progress {
+        eprintln!("seed {seed}: complete in {}, not rerun (--resume)", dir.display());
+    }
+    Ok(Some(SeedResult { seed, rows, ablation, wall_s: 0.0 }))
+}
+
+fn config_json(opts: &Options, seed: u64) -> anyhow::Result<String> {
+    let config = serde_json::json!({
+        "experiment": "petra-bootstrap",
+        "seed": seed,
+        "preset": opts.preset,
+        "evaluation": EvalConfig::default(),
+        "labellers": {
+            "kio": format!("{:?}", KioConfig::default()),
+            "bootstrap": format!("{:?}", BootstrapConfig::default()),
+        },
+        "scanbench_version": env!("CARGO_PKG_VERSION"),
+    });
+    Ok(serde_json::to_string_pretty(&config)?)
 }
 
 fn run_seed(opts: &Options, seed: u64, dir: &Path) -> anyhow::Result<SeedResult> {
@@ -273,18 +313,7 @@ fn write_seed(
     kio_label_fraction: f64,
 ) -> anyhow::Result<()> {
     let (cnns, evals, rows, notes) = (w.cnns, w.evals, w.rows, w.notes);
-    let config = serde_json::json!({
-        "experiment": "petra-bootstrap",
-        "seed": seed,
-        "preset": opts.preset,
-        "evaluation": EvalConfig::default(),
-        "labellers": {
-            "kio": format!("{:?}", KioConfig::default()),
-            "bootstrap": format!("{:?}", BootstrapConfig::default()),
-        },
-        "scanbench_version": env!("CARGO_PKG_VERSION"),
-    });
-    write_atomic(&dir.join("config.json"), serde_json::to_string_pretty(&config)?.as_bytes())?;
+    write_atomic(&dir.join("config.json"), config_json(opts, seed)?.as_bytes())?;
     write_atomic(&dir.join("kpis.csv"), &csv_of(rows)?)?;
     write_atomic(&dir.join("training.csv"), &csv_of(&training_rows(cnns))?)?;
     for e in evals {

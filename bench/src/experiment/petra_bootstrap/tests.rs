@@ -110,7 +110,7 @@ fn kpi_row_of_the_paper_tables() {
 #[test]
 fn micro_run_writes_a_report_and_repeats_byte_for_byte() {
     let base = std::env::temp_dir().join(format!("scanbench-pb-{}", std::process::id()));
-    let run_into = |name: &str| {
+    let run_into = |name: &str, resume: bool| {
         let out = base.join(name);
         let opts = Options {
             preset: micro(),
@@ -119,12 +119,18 @@ fn micro_run_writes_a_report_and_repeats_byte_for_byte() {
             petra_models: None,
             progress: false,
             ablation: false,
+            resume,
         };
         let res = run(&opts).unwrap();
         (out, res)
     };
-    let (a, ra) = run_into("a");
-    let (b, _) = run_into("b");
+    let (a, ra) = run_into("a", false);
+    let (b, _) = run_into("b", false);
+    // Resuming finds seed 3 complete and reads the same rows back instead of rerunning it.
+    let before = std::fs::read(a.join("seed_3/timing.json")).unwrap();
+    let (_, resumed) = run_into("a", true);
+    assert_eq!(resumed[0].rows, ra[0].rows);
+    assert_eq!(std::fs::read(a.join("seed_3/timing.json")).unwrap(), before, "seed was rerun");
     for f in ["kpis.csv", "training.csv", "config.json", "report.md", "recordings_cnn_kio.csv"] {
         let (x, y) = (a.join("seed_3").join(f), b.join("seed_3").join(f));
         let (x, y) = (std::fs::read(&x).unwrap(), std::fs::read(&y).unwrap());
@@ -162,6 +168,7 @@ fn bad_configurations_are_refused() {
         petra_models: None,
         progress: false,
         ablation: false,
+        resume: false,
     };
     let err = run(&opts).unwrap_err().to_string();
     assert!(err.contains("U-Net input 128 px but occupancy map 64 px"), "{err}");
