@@ -28,5 +28,5 @@ pub use evaluate::{CnnDetector, Detected, EvalConfig, EvalOutcome, PeopleDetecto
 pub use labels::{FrameRef, SparseMaps, SparsePair, bootstrap_set, exact_set, kio_set};
 pub use preset::{Preset, PresetConfig, Schedule, SetSize};
 pub use report::{KpiRow, kpi_table, paper_rows};
-pub use run::{Options, SeedResult, run};
+pub use run::{Options, SeedResult, cnn_detector, run};
 pub use train::{PixelScores, TrainedCnn, pixel_scores, train_cnn, train_config};

@@ -266,7 +266,8 @@ fn run_seed(opts: &Options, seed: u64, dir: &Path) -> anyhow::Result<SeedResult>
     Ok(SeedResult { seed, rows, ablation, wall_s })
 }
 
-pub(super) fn cnn_detector(cnn: &TrainedCnn, cfg: &PresetConfig) -> anyhow::Result<CnnDetector> {
+/// PeTra with a trained CNN at its calibrated threshold, on the preset's map geometry.
+pub fn cnn_detector(cnn: &TrainedCnn, cfg: &PresetConfig) -> anyhow::Result<CnnDetector> {
     let petra = PetraConfig {
         occupancy: cfg.occupancy,
         postprocess: PostprocessConfig {
