@@ -63,3 +63,49 @@ fn unet_on_exact_labels_finds_people_in_held_out_recordings() {
     assert!(recall >= MIN_RECALL, "recall {recall:.3} below {MIN_RECALL}");
     assert!(precision >= MIN_PRECISION, "precision {precision:.3} below {MIN_PRECISION}");
 }
+
+/// The published PeTra bootstrapping model, through our detector, on *simulated* corridor
+/// scans: the one-person recording (person 0.9 m ahead) and an empty one. Skips without
+/// `../shared/petra_models`.
+#[test]
+fn published_model_on_simulated_corridor_scans() {
+    use scanbench_detectors::nn::{UNet, UNetConfig};
+    use scanbench_detectors::petra::{PetraConfig, PetraDetector};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/petra_models/petra_bootstrapping.safetensors");
+    if !path.is_file() {
+        eprintln!("skipped: {} not found", path.display());
+        return;
+    }
+    let net = UNet::load_keras(&path, UNetConfig::petra()).unwrap();
+    let size = SetSize { recordings: None, frames_per_recording: Some(3), stride: 1 };
+    let recs = simulate("corridor_eval", 0, size, &ProgressBar::hidden()).unwrap();
+    for cfg in [PetraConfig::corrected(), PetraConfig::original()] {
+        let mut det = PetraDetector::new(cfg, net.clone()).unwrap();
+        let one = &recs[0].frames[2];
+        assert_eq!(one.truth.people.len(), 1);
+        let out = det.detect(&one.robot.scan, None).unwrap();
+        let truth = one.truth.people[0].in_laser;
+        let found = out.in_laser.people.iter().any(|p| p.position.dist(truth) <= 0.30);
+        if cfg == PetraConfig::corrected() {
+            assert!(found, "person at {truth:?} not found: {:?}", out.in_laser.people);
+        } else {
+            // The original's pairing stops at the first failing pair (phantom legs at (0, 2.56)
+            // m among them), so it may miss the person: reported, not asserted.
+            eprintln!(
+                "one person, original pipeline: found = {found}, people {:?}, legs {:?}",
+                out.in_laser.people, out.in_laser.legs
+            );
+        }
+        let empty = &recs[17].frames[2];
+        assert!(empty.truth.people.is_empty());
+        let out = det.detect(&empty.robot.scan, None).unwrap();
+        // Reported, not asserted: what the published model makes of an empty corridor.
+        eprintln!(
+            "empty corridor ({:?} threshold): {} people, {} legs",
+            cfg.postprocess.threshold,
+            out.in_laser.people.len(),
+            out.in_laser.legs.len()
+        );
+    }
+}
