@@ -412,6 +412,53 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
     (m, var.sqrt())
 }
 
+/// `mean ± sd` of the values of every seed, or `undef.` when any seed's value is undefined.
+fn mean_sd_cell(values: Option<Vec<f64>>) -> String {
+    match values {
+        Some(v) if v.len() > 1 => {
+            let (m, sd) = mean_sd(&v);
+            format!("{m:.3} ± {sd:.3}")
+        }
+        Some(v) if v.len() == 1 => format!("{:.3}", v[0]),
+        _ => "undef.".into(),
+    }
+}
+
+fn ablation_summary(md: &mut String, results: &[SeedResult]) {
+    use super::ablation::AblationRow;
+    let _ = writeln!(md, "\n## Ablation: KIO tag error and number of tags\n");
+    let _ = writeln!(
+        md,
+        "Corridor MCC of a CNN trained on KIO labels made with the given RTLS (mean ± sd over seeds; per-seed tables in `seed_<n>/ablation.md`). The error sweep labels petra_v1 (1-2 people, so 2 tags cover everyone); the tag sweep labels petra_v2 scenes (2-4 people).\n"
+    );
+    let _ = writeln!(
+        md,
+        "| sweep | mean tag error | tags | MCC | FP | AP@0.3 |\n| --- | --- | --- | --- | --- | --- |"
+    );
+    let first = results[0].ablation.as_deref().unwrap_or_default();
+    for (i, r) in first.iter().enumerate() {
+        let col = |get: &dyn Fn(&AblationRow) -> Option<f64>| {
+            mean_sd_cell(
+                results
+                    .iter()
+                    .map(|s| s.ablation.as_ref().and_then(|a| a.get(i)).and_then(get))
+                    .collect(),
+            )
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {:.2} m | {} | {} | {} | {} |",
+            r.sweep,
+            r.mean_error_m,
+            r.tags,
+            col(&|a| a.mcc),
+            col(&|a| Some(a.fp as f64)),
+            col(&|a| a.ap_03)
+        );
+    }
+    let _ = writeln!(md, "\n![ablation](seed_{}/ablation.png)", results[0].seed);
+}
+
 fn summary(opts: &Options, results: &[SeedResult]) -> String {
     let mut md = String::new();
     let seeds: Vec<String> = results.iter().map(|r| r.seed.to_string()).collect();
@@ -432,18 +479,13 @@ fn summary(opts: &Options, results: &[SeedResult]) -> String {
     let _ = writeln!(md, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let names: Vec<String> = results[0].rows.iter().map(|r| r.detector.clone()).collect();
     for name in &names {
-        let col = |get: &dyn Fn(&KpiRow) -> Option<f64>| -> String {
-            let v: Option<Vec<f64>> = results
-                .iter()
-                .map(|r| r.rows.iter().find(|x| &x.detector == name).and_then(get))
-                .collect();
-            match v {
-                Some(v) if !v.is_empty() => {
-                    let (m, sd) = mean_sd(&v);
-                    if v.len() > 1 { format!("{m:.3} ± {sd:.3}") } else { format!("{m:.3}") }
-                }
-                _ => "undef.".into(),
-            }
+        let col = |get: &dyn Fn(&KpiRow) -> Option<f64>| {
+            mean_sd_cell(
+                results
+                    .iter()
+                    .map(|r| r.rows.iter().find(|x| &x.detector == name).and_then(get))
+                    .collect(),
+            )
         };
         let _ = writeln!(
             md,
@@ -457,6 +499,9 @@ fn summary(opts: &Options, results: &[SeedResult]) -> String {
             col(&|r| r.idf1),
             col(&|r| r.people_per_empty_frame),
         );
+    }
+    if results.iter().all(|r| r.ablation.is_some()) {
+        ablation_summary(&mut md, results);
     }
     let _ = writeln!(
         md,
