@@ -124,7 +124,7 @@ impl PresetConfig {
                 occupancy: OccupancyConfig::petra(),
                 unet: UNetConfig::petra(),
                 // All 81 / 42 recordings of the paper's sets, 12 s each, every 6th scan kept
-                // (1,620 and 840 scans): about 15 minutes a seed on 2 cores.
+                // (1,620 and 840 scans): 30-35 minutes a seed on a loaded 2-core machine.
                 petra_v1: SetSize {
                     recordings: Some(81),
                     frames_per_recording: Some(120),
