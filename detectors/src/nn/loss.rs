@@ -50,6 +50,19 @@ pub enum Loss {
     /// Softmax over the channel axis, cross-entropy with a target distribution (e.g. one-hot)
     /// per pixel, mean over pixels; log-sum-exp with the maximum subtracted.
     SoftmaxCrossEntropy,
+    /// Negative soft Dice plus `bce_weight` × mean binary cross-entropy (the usual "Dice + BCE"
+    /// of segmentation with rare foreground). With 0.05 % leg pixels the Dice gradient vanishes
+    /// through the sigmoid while the output is near zero everywhere, and a 256² U-Net can sit
+    /// on that all-zero plateau for epochs; the cross-entropy's gradient does not saturate
+    /// there and moves it off.
+    DiceBce {
+        /// Dice smoothing (PeTra: 1).
+        smooth: f64,
+        /// Dice over the whole batch or per image.
+        reduction: DiceReduction,
+        /// Weight of the cross-entropy term (≥ 0).
+        bce_weight: f64,
+    },
 }
 
 impl Default for Loss {
@@ -72,6 +85,16 @@ impl Loss {
             Self::Dice { smooth, reduction } => dice_loss(logits, target, smooth, reduction, grad),
             Self::BceWithLogits => bce_with_logits(logits, target, grad),
             Self::SoftmaxCrossEntropy => softmax_cross_entropy(logits, target, grad),
+            Self::DiceBce { smooth, reduction, bce_weight } => {
+                if !(bce_weight.is_finite() && bce_weight >= 0.0) {
+                    return Err(TrainError::InvalidConfig {
+                        field: "loss.bce_weight",
+                        reason: format!("must be finite and >= 0, got {bce_weight}"),
+                    });
+                }
+                let dice = dice_loss(logits, target, smooth, reduction, grad)?;
+                Ok(dice + bce_weight * bce_pass(logits, target, bce_weight, grad, true)?)
+            }
         }
     }
 }
@@ -185,7 +208,14 @@ pub fn dice_loss(
 /// Finite for any finite logit (e.g. `|x| = 1e4`).
 pub fn bce_with_logits(logits: &Nhwc, target: &Nhwc, grad: &mut Nhwc) -> Result<f64> {
     prepare(logits, target, grad)?;
+    bce_pass(logits, target, 1.0, grad, false)
+}
+
+/// Mean binary cross-entropy of `logits` (checked by the caller); its gradient times
+/// `weight` is written into `grad`, or added to what `grad` holds when `add`.
+fn bce_pass(logits: &Nhwc, target: &Nhwc, weight: f64, grad: &mut Nhwc, add: bool) -> Result<f64> {
     let inv_count = 1.0 / logits.len() as f64;
+    let grad_scale = weight * inv_count;
     let partials: Vec<[f64; 1]> = grad
         .data
         .par_chunks_mut(CHUNK)
@@ -196,7 +226,8 @@ pub fn bce_with_logits(logits: &Nhwc, target: &Nhwc, grad: &mut Nhwc) -> Result<
                 let (xi, yi) = (f64::from(xi), f64::from(yi));
                 let e = exp_neg_abs(xi);
                 sum += xi.max(0.0) - xi * yi + e.ln_1p();
-                *gi = ((sigmoid_from(xi, e) - yi) * inv_count) as f32;
+                let g = ((sigmoid_from(xi, e) - yi) * grad_scale) as f32;
+                *gi = if add { *gi + g } else { g };
             }
             [sum]
         })
@@ -337,6 +368,27 @@ mod tests {
         check_gradient(Loss::BceWithLogits, &logits, &random(2, 3, 3, 1, 3, 0.0, 1.0));
         let logits = random(2, 2, 3, 4, 4, -4.0, 4.0);
         check_gradient(Loss::SoftmaxCrossEntropy, &logits, &random(2, 2, 3, 4, 5, 0.0, 1.0));
+    }
+
+    #[test]
+    fn dice_bce_is_the_weighted_sum_of_its_parts() {
+        let logits = random(2, 3, 3, 1, 6, -3.0, 3.0);
+        let mut target = random(2, 3, 3, 1, 7, 0.0, 1.0);
+        target.data.iter_mut().for_each(|t| *t = if *t > 0.7 { 1.0 } else { 0.0 });
+        let combined =
+            Loss::DiceBce { smooth: 1.0, reduction: DiceReduction::Batch, bce_weight: 2.5 };
+        check_gradient(combined, &logits, &target);
+        let (mut g, mut g_dice, mut g_bce) = (Nhwc::default(), Nhwc::default(), Nhwc::default());
+        let l = combined.compute(&logits, &target, &mut g).unwrap();
+        let l_dice = Loss::petra().compute(&logits, &target, &mut g_dice).unwrap();
+        let l_bce = Loss::BceWithLogits.compute(&logits, &target, &mut g_bce).unwrap();
+        assert!((l - (l_dice + 2.5 * l_bce)).abs() < 1e-12, "{l} vs {l_dice} + 2.5 × {l_bce}");
+        for ((a, d), b) in g.data.iter().zip(&g_dice.data).zip(&g_bce.data) {
+            assert!((a - (d + 2.5 * b)).abs() < 1e-7);
+        }
+        let bad = Loss::DiceBce { smooth: 1.0, reduction: DiceReduction::Batch, bce_weight: -1.0 };
+        let err = bad.compute(&logits, &target, &mut g).unwrap_err().to_string();
+        assert!(err.contains("bce_weight"), "{err}");
     }
 
     #[test]

@@ -88,12 +88,21 @@ impl Motion {
 const PASS_RADIUS_M: f64 = 0.5;
 /// Distance at which a final goal counts as reached, metres.
 const ARRIVE_RADIUS_M: f64 = 0.25;
-/// Within this distance of a final goal the desired speed falls linearly to zero, metres.
-const SLOW_RADIUS_M: f64 = 1.0;
+/// Within this distance of a final goal the desired speed falls linearly, metres.
+const SLOW_RADIUS_M: f64 = 0.6;
+/// The slowest a walker approaching a final goal wants to go, as a share of its desired speed
+/// (people stop in a step or two; without a floor the social forces of nearby walls hold them
+/// creeping just outside the arrival radius).
+const MIN_APPROACH_FACTOR: f64 = 0.3;
 /// A random goal not approached by 0.1 m within this time is replaced, seconds.
-const STUCK_TIME_S: f64 = 8.0;
+const STUCK_TIME_S: f64 = 3.0;
+/// A random goal this close that has not been approached for [`SETTLE_TIME_S`] counts as
+/// reached (a person stops near where they meant to go), metres.
+const SETTLE_RADIUS_M: f64 = 0.6;
+/// See [`SETTLE_RADIUS_M`], seconds.
+const SETTLE_TIME_S: f64 = 0.5;
 /// Clearance of random goals from the room boundary and obstacles, metres.
-const GOAL_CLEARANCE_M: f64 = 0.4;
+const GOAL_CLEARANCE_M: f64 = 0.6;
 
 /// The run-time state of a [`Motion`].
 #[derive(Debug)]
@@ -166,7 +175,9 @@ impl Navigator {
                 } else {
                     *since_progress_s += dt_s;
                 }
-                if dist < ARRIVE_RADIUS_M {
+                if dist < ARRIVE_RADIUS_M
+                    || (dist < SETTLE_RADIUS_M && *since_progress_s > SETTLE_TIME_S)
+                {
                     *goal = None;
                     let (lo, hi) = (*min_pause_s, *max_pause_s);
                     *pause_s = if hi > lo { rng.random_range(lo..hi) } else { lo };
@@ -186,7 +197,8 @@ impl Navigator {
         if dist < 1e-9 || (final_goal && dist < ARRIVE_RADIUS_M) {
             return (Point2::default(), 0.0);
         }
-        let factor = if final_goal { (dist / SLOW_RADIUS_M).min(1.0) } else { 1.0 };
+        let factor =
+            if final_goal { (dist / SLOW_RADIUS_M).clamp(MIN_APPROACH_FACTOR, 1.0) } else { 1.0 };
         (d * (1.0 / dist), factor)
     }
 }

@@ -28,7 +28,10 @@ pub struct SocialForceParams {
     pub person_range_m: f64,
     /// Step time `Δt` of the elliptical potential, seconds.
     pub step_time_s: f64,
-    /// Strength of the obstacle potential `U0`, m²/s².
+    /// Strength of the obstacle potential `U0`, m²/s². Default 3, below Helbing and Molnár's
+    /// 10: at 10 a wall 0.85 m away already balances a walker's drive as it slows for a goal,
+    /// so people in the apartment's 3-4 m rooms crept at 0.1-0.3 m/s instead of walking
+    /// (bodies are kept out of walls by the projection step, not by this force).
     pub obstacle_strength_m2ps2: f64,
     /// Range of the obstacle potential `R`, metres.
     pub obstacle_range_m: f64,
@@ -51,7 +54,7 @@ impl Default for SocialForceParams {
             person_strength_m2ps2: 2.1,
             person_range_m: 0.3,
             step_time_s: 2.0,
-            obstacle_strength_m2ps2: 10.0,
+            obstacle_strength_m2ps2: 3.0,
             obstacle_range_m: 0.2,
             view_half_angle_rad: 100f64.to_radians(),
             behind_weight: 0.5,

@@ -1,7 +1,7 @@
 //! Sizes of the bootstrapping experiment: `ci` (minutes, small U-Net), `standard` (the PeTra
 //! U-Net, under an hour), `paper` (the paper's dataset sizes and 30 epochs).
 
-use scanbench_detectors::nn::UNetConfig;
+use scanbench_detectors::nn::{DiceReduction, Loss, UNetConfig};
 use scanbench_detectors::petra::OccupancyConfig;
 use serde::{Deserialize, Serialize};
 
@@ -54,6 +54,9 @@ pub struct Schedule {
     pub learning_rate: f64,
     /// Held-out share for validation and threshold calibration (paper: 0.2).
     pub val_fraction: f64,
+    /// Training loss (PeTra: negative Dice with smoothing 1).
+    #[serde(default)]
+    pub loss: Loss,
 }
 
 /// Everything the experiment's size depends on.
@@ -116,6 +119,7 @@ impl PresetConfig {
                     batch_size: 16,
                     learning_rate: 1e-3,
                     val_fraction: 0.2,
+                    loss: Loss::petra(),
                 },
                 published_models: true,
             },
@@ -141,6 +145,11 @@ impl PresetConfig {
                     batch_size: 16,
                     learning_rate: 1e-3,
                     val_fraction: 0.2,
+                    loss: Loss::DiceBce {
+                        smooth: 1.0,
+                        reduction: DiceReduction::Batch,
+                        bce_weight: 1.0,
+                    },
                 },
                 published_models: true,
             },
@@ -156,6 +165,7 @@ impl PresetConfig {
                     batch_size: 128,
                     learning_rate: 5e-4,
                     val_fraction: 0.2,
+                    loss: Loss::petra(),
                 },
                 published_models: true,
             },

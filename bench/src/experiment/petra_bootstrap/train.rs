@@ -5,7 +5,7 @@ use super::labels::SparseMaps;
 use super::preset::PresetConfig;
 use anyhow::Context;
 use scanbench_detectors::nn::{
-    EpochMetrics, Loss, OptimizerConfig, TrainConfig, Trainer, UNet, split_indices,
+    EpochMetrics, OptimizerConfig, TrainConfig, Trainer, UNet, split_indices,
 };
 use scanbench_detectors::petra::{GridMap, calibrate_absolute_threshold, sigmoid_map};
 use std::time::Instant;
@@ -38,7 +38,7 @@ pub fn train_config(cfg: &PresetConfig, seed: u64) -> TrainConfig {
         batch_size: cfg.schedule.batch_size,
         val_fraction: cfg.schedule.val_fraction,
         seed,
-        loss: Loss::petra(),
+        loss: cfg.schedule.loss,
         optimizer: OptimizerConfig::adam(cfg.schedule.learning_rate),
         drop_last: false,
         early_stop: None,

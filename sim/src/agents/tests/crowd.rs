@@ -227,6 +227,32 @@ fn same_seed_same_trajectories() {
     assert_eq!(run(), run());
 }
 
+/// A person wandering between random goals of a furnished 6 m × 4 m room walks at human speeds
+/// between pauses: it neither creeps (the walls' repulsion once held people at 0.1-0.3 m/s just
+/// outside their goals) nor runs past its desired speed.
+#[test]
+fn a_wanderer_walks_at_walking_speed() {
+    let (scene, poly) = room();
+    for seed in 0..4 {
+        let mut crowd = random_crowd(seed, 1, &poly);
+        let v0 = crowd.people()[0].params().desired_speed_mps;
+        let (dt, mut moving, mut sum, mut peak) = (0.1, 0usize, 0.0, 0.0f64);
+        for _ in 0..600 {
+            crowd.step(dt, &scene, None).unwrap();
+            let v = crowd.truth()[0].velocity.norm();
+            peak = peak.max(v);
+            if v > 0.2 {
+                moving += 1;
+                sum += v;
+            }
+        }
+        let mean_moving = sum / moving.max(1) as f64;
+        assert!(moving > 300, "seed {seed}: moving in only {moving} of 600 steps");
+        assert!(mean_moving > 0.5 * v0, "seed {seed}: mean {mean_moving:.2} m/s, v0 {v0:.2}");
+        assert!(peak > 0.85 * v0 && peak < 1.35 * v0, "seed {seed}: peak {peak:.2}, v0 {v0:.2}");
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(12))]
     /// Over random seeds, four people wandering a box room with an obstacle never put a leg into

@@ -22,7 +22,7 @@ fn circular_case_matches_the_potential() {
         Point2::default(),
     );
     assert!((g.x + 7.0 / (2.0 * E)).abs() < 1e-12);
-    // A wall 0.2 m away: |f| = U0/R · e^-1 = 50/e m/s², pointing away from it.
+    // A wall 0.2 m away: |f| = U0/R · e^-1 pointing away from it (U0 = 3 m²/s², R = 0.2 m).
     let wall = Segment {
         a: Point2::new(-1.0, 0.2),
         b: Point2::new(1.0, 0.2),
@@ -31,7 +31,9 @@ fn circular_case_matches_the_potential() {
         material: 0,
     };
     let w = sf.obstacles_force(Point2::default(), Point2::new(0.0, 1.0), &[wall], &[]);
-    assert!(w.x.abs() < 1e-12 && (w.y + 50.0 / E).abs() < 1e-12, "{w:?}");
+    let expected = sf.obstacle_strength_m2ps2 / sf.obstacle_range_m / E;
+    assert!((expected - 15.0 / E).abs() < 1e-12);
+    assert!(w.x.abs() < 1e-12 && (w.y + expected).abs() < 1e-12, "{w:?}");
 }
 
 #[test]
