@@ -5,4 +5,5 @@
 //! truth, so the same code runs on real recordings.
 
 pub mod nn;
+pub mod pallet;
 pub mod petra;
