@@ -1,6 +1,7 @@
 //! Regression KPIs: the headline numbers of the `ci` presets, committed with a tolerance each
 //! in `results/kpi/baseline.toml`, rerun and compared by `scanbench kpi check`.
 
+use crate::experiment::pallets;
 use crate::experiment::petra_bootstrap::{self, KpiRow, Preset, PresetConfig};
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
@@ -40,6 +41,12 @@ pub fn tolerance_of(kpi: &str) -> f64 {
         "ap_03" | "idf1" => 0.05,
         "mota" => 0.10,
         "fp" => 3.0,
+        // Pallets (`ci`: 36 held-out scans, 9 tracked pallets on 6 paths).
+        "detector_ap50" => 0.10,
+        "kfold_accuracy" => 0.05,
+        "confirmed_share" => 0.12,
+        "mean_confirm_frame" => 1.0,
+        "false_tracks" => 4.0,
         _ => 0.05,
     }
 }
@@ -62,8 +69,20 @@ pub fn kpis_of(rows: &[KpiRow]) -> BTreeMap<String, Option<f64>> {
     out
 }
 
-/// Runs the `ci` preset of the PeTra experiment into `out` (without the published models, so
-/// it needs nothing outside the checkout) and returns its KPIs.
+/// The measured KPIs of a pallet `ci` run.
+pub fn pallet_kpis(h: &pallets::Headline) -> BTreeMap<String, Option<f64>> {
+    BTreeMap::from([
+        ("pallets.detector_ap50".to_string(), h.detector_ap50),
+        ("pallets.kfold_accuracy".to_string(), h.kfold_accuracy),
+        ("pallets.confirmed_share".to_string(), Some(h.confirmed_share)),
+        ("pallets.mean_confirm_frame".to_string(), h.mean_confirm_frame),
+        ("pallets.false_tracks".to_string(), Some(h.false_tracks as f64)),
+    ])
+}
+
+/// Runs the `ci` presets of the PeTra experiment (without the published models, so it needs
+/// nothing outside the checkout) into `out` and of the pallet experiment into `out/pallets`,
+/// and returns their KPIs.
 pub fn measure(
     seed: u64,
     out: &Path,
@@ -79,7 +98,15 @@ pub fn measure(
         resume: false,
     };
     let results = petra_bootstrap::run(&opts)?;
-    Ok(kpis_of(&results[0].rows))
+    let mut kpis = kpis_of(&results[0].rows);
+    let pallet_opts = pallets::Options {
+        preset: pallets::PresetConfig::of(pallets::Preset::Ci),
+        seed,
+        out: out.join("pallets"),
+        progress,
+    };
+    kpis.extend(pallet_kpis(&pallets::run(&pallet_opts)?.headline));
+    Ok(kpis)
 }
 
 /// One KPI outside its tolerance (or missing, or undefined).
@@ -128,13 +155,15 @@ pub fn baseline_of(seed: u64, measured: &BTreeMap<String, Option<f64>>) -> Basel
         })
         .collect();
     Baseline {
-        about:
-            "KPIs of `scanbench experiment petra-bootstrap --preset ci` (published models off), \
-                rewritten by `scanbench kpi update`. The run is deterministic: on CI's machine the \
-                values repeat exactly. Tolerances (absolute) absorb other CPUs and compilers: \
-                MCC and MOTA 0.10 (about one of the 25 recordings changing its outcome), AP@0.3 \
-                and IDF1 0.05, false positives 3."
-                .into(),
+        about: "KPIs of `scanbench experiment petra-bootstrap --preset ci` (published models off) \
+                and `scanbench experiment pallets --preset ci`, rewritten by `scanbench kpi \
+                update`. The runs are deterministic: on CI's machine the values repeat exactly. \
+                Tolerances (absolute) absorb other CPUs and compilers: MCC and MOTA 0.10 (about \
+                one of the 25 recordings changing its outcome), AP@0.3 and IDF1 0.05, false \
+                positives 3; pallets: detector AP@0.5 0.10 (36 held-out scans), k-fold accuracy \
+                0.05, confirmed share 0.12 (one of 9 pallets), mean confirmation frame 1, false \
+                tracks 4."
+            .into(),
         seed,
         kpis,
     }

@@ -3,8 +3,10 @@
 //! ```text
 //! scanbench experiment petra-bootstrap [--preset ci|standard|paper] [--seed N | --seeds K]
 //!                                      [--out DIR] [--petra-models DIR] [--quiet]
+//! scanbench experiment pallets [--preset ci|standard] [--seed N] [--out DIR] [--quiet]
 //! ```
 
+use crate::experiment::pallets::{self, Preset as PalletPreset};
 use crate::experiment::petra_bootstrap::{self, Preset, PresetConfig};
 use std::path::PathBuf;
 
@@ -22,6 +24,34 @@ pub enum Which {
     /// PeTra's bootstrapping refit: CNN_KIO vs CNN_bootstrapping (and CNN_exact, the geometric
     /// baseline, the published models) on the simulated corridor evaluation.
     PetraBootstrap(PetraBootstrapArgs),
+    /// The EMARO thesis' pallet pipeline on simulated S3000 scans: patch detector (AP on
+    /// held-out scans), box classifier k-fold, Kalman + Hungarian tracking of one and two
+    /// pallets while the truck approaches, and the pose error for docking.
+    Pallets(PalletsArgs),
+}
+
+/// Arguments of `scanbench experiment pallets`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PalletsArgs {
+    /// Size preset: `ci` (minutes: 120 scans, narrow networks, 64² classifier canvases) or
+    /// `standard` (565 scans, the thesis' Table 5.3 patch network, 125² classifier, k = 5, 10).
+    #[arg(long, value_enum, default_value_t = PalletPreset::Ci)]
+    pub preset: PalletPreset,
+    /// Seed of the simulated data, the splits and the weights.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder (default `results/pallets/<preset>`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the preset's configuration (JSON) and exit.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Use this configuration (JSON, as `--dry-run` prints it, edited) instead of the preset's.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Arguments of `scanbench experiment petra-bootstrap`.
@@ -67,6 +97,7 @@ pub struct PetraBootstrapArgs {
 pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     match args.which {
         Which::PetraBootstrap(a) => run_petra_bootstrap(a),
+        Which::Pallets(a) => run_pallets(a),
     }
 }
 
@@ -84,13 +115,7 @@ fn run_petra_bootstrap(a: PetraBootstrapArgs) -> anyhow::Result<()> {
     anyhow::ensure!(a.seeds >= 1, "--seeds must be at least 1");
     let preset = match &a.config {
         None => PresetConfig::of(a.preset),
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
-            serde_json::from_str(&text).map_err(|e| {
-                anyhow::anyhow!("{}: not a preset configuration: {e}", path.display())
-            })?
-        }
+        Some(path) => read_config(path)?,
     };
     let out = a
         .out
@@ -138,4 +163,40 @@ fn run_petra_bootstrap(a: PetraBootstrapArgs) -> anyhow::Result<()> {
 
 fn petra_bootstrap_fmt(v: Option<f64>) -> String {
     v.map_or_else(|| "undef.".into(), |x| format!("{x:.3}"))
+}
+
+fn read_config<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> anyhow::Result<T> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+    serde_json::from_str(&text)
+        .map_err(|e| anyhow::anyhow!("{}: not a preset configuration: {e}", path.display()))
+}
+
+fn run_pallets(a: PalletsArgs) -> anyhow::Result<()> {
+    let preset = match &a.config {
+        None => pallets::PresetConfig::of(a.preset),
+        Some(path) => read_config(path)?,
+    };
+    if a.dry_run {
+        println!("{}", serde_json::to_string_pretty(&preset)?);
+        return Ok(());
+    }
+    let out =
+        a.out.unwrap_or_else(|| workspace_root().join("results/pallets").join(a.preset.name()));
+    let opts = pallets::Options { preset, seed: a.seed, out: out.clone(), progress: !a.quiet };
+    let r = pallets::run(&opts)?;
+    let h = &r.headline;
+    println!("pallets, seed {} ({:.0} s):", a.seed, r.wall_s);
+    println!("  detector AP@0.5       {}", petra_bootstrap_fmt(h.detector_ap50));
+    println!("  classifier k-fold     {}", petra_bootstrap_fmt(h.kfold_accuracy));
+    println!("  pallets confirmed     {:.0} %", 100.0 * h.confirmed_share);
+    println!("  mean confirm frame    {}", petra_bootstrap_fmt(h.mean_confirm_frame));
+    println!("  false tracks          {}", h.false_tracks);
+    println!(
+        "  pose error at end     {} cm, {} deg",
+        petra_bootstrap_fmt(h.mean_pos_err_end_cm),
+        petra_bootstrap_fmt(h.mean_yaw_err_end_deg)
+    );
+    println!("report: {}", out.join("report.md").display());
+    Ok(())
 }

@@ -133,56 +133,6 @@ pub fn nms(boxes: &[ScoredBox], overlap: f64) -> Vec<ScoredBox> {
     kept
 }
 
-/// All-point interpolated average precision (PASCAL VOC 2010+) of scored detections per image
-/// against ground-truth boxes per image, a detection being correct when it overlaps a not yet
-/// matched truth box by IoU ≥ `iou` (highest scores matched first). `None` without any truth.
-pub fn average_precision(
-    detections: &[Vec<ScoredBox>],
-    truth: &[Vec<PxBox>],
-    iou: f64,
-) -> Option<f64> {
-    let total: usize = truth.iter().map(Vec::len).sum();
-    if total == 0 {
-        return None;
-    }
-    let mut all: Vec<(f64, usize, usize)> = Vec::new();
-    for (img, dets) in detections.iter().enumerate() {
-        all.extend(dets.iter().enumerate().map(|(k, d)| (d.score, img, k)));
-    }
-    all.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
-    let mut used: Vec<Vec<bool>> = truth.iter().map(|t| vec![false; t.len()]).collect();
-    let (mut tp, mut fp) = (0usize, 0usize);
-    let mut curve: Vec<(f64, f64)> = Vec::new();
-    for (_, img, k) in all {
-        let d = detections[img][k].bbox;
-        let empty = Vec::new();
-        let gts = truth.get(img).unwrap_or(&empty);
-        let best = gts
-            .iter()
-            .enumerate()
-            .filter(|(j, _)| !used[img][*j])
-            .map(|(j, g)| (j, g.iou(&d)))
-            .max_by(|a, b| a.1.total_cmp(&b.1));
-        match best {
-            Some((j, o)) if o >= iou => {
-                used[img][j] = true;
-                tp += 1;
-            }
-            _ => fp += 1,
-        }
-        curve.push((tp as f64 / total as f64, tp as f64 / (tp + fp) as f64));
-    }
-    // Precision envelope, then the area under the step curve.
-    let mut ap = 0.0;
-    let mut prev_recall = 0.0;
-    for i in 0..curve.len() {
-        let envelope = curve[i..].iter().map(|c| c.1).fold(0.0, f64::max);
-        ap += (curve[i].0 - prev_recall) * envelope;
-        prev_recall = curve[i].0;
-    }
-    Some(ap)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -229,21 +179,5 @@ mod tests {
             }
             assert_eq!(r.rotated(size, 4 - q), b);
         }
-    }
-
-    #[test]
-    fn average_precision_by_hand() {
-        let truth =
-            vec![vec![PxBox::new(0.0, 0.0, 10.0, 10.0)], vec![PxBox::new(0.0, 0.0, 10.0, 10.0)]];
-        // Image 0: a hit at 0.9; image 1: a miss at 0.8, then the hit at 0.7.
-        let dets = vec![
-            vec![sb(0.0, 0.0, 10.0, 10.0, 0.9)],
-            vec![sb(40.0, 40.0, 50.0, 50.0, 0.8), sb(1.0, 0.0, 10.0, 10.0, 0.7)],
-        ];
-        // Curve: (0.5, 1), (0.5, 0.5), (1, 2/3): AP = 0.5·1 + 0.5·2/3.
-        let ap = average_precision(&dets, &truth, 0.5).unwrap();
-        assert!((ap - (0.5 + 1.0 / 3.0)).abs() < 1e-12, "{ap}");
-        assert_eq!(average_precision(&dets, &[vec![], vec![]], 0.5), None);
-        assert_eq!(average_precision(&[vec![], vec![]], &truth, 0.5), Some(0.0));
     }
 }

@@ -71,7 +71,7 @@ impl ImageConfig {
     pub fn pixel_of(&self, p: Point2) -> Option<(usize, usize)> {
         let (c, r) = self.to_px(p);
         let s = self.size_px as f64;
-        (c >= 0.0 && r >= 0.0 && c < s && r < s).then(|| (c as usize, r as usize))
+        (c >= 0.0 && r >= 0.0 && c < s && r < s).then_some((c as usize, r as usize))
     }
 }
 

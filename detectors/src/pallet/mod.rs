@@ -10,11 +10,11 @@ mod pose;
 mod proposals;
 mod tracker;
 
-pub use boxes::{PxBox, ScoredBox, average_precision, nms};
+pub use boxes::{PxBox, ScoredBox, nms};
 pub use detector::{
     DetectorConfig, PalletDetector, classifier_config, crop_batch, patch_net_config, softmax_p1,
 };
 pub use image::{ImageConfig, ScanImage, rotate_px};
-pub use pose::{PALLET_LONG_M, PALLET_SHORT_M, PalletPose, estimate_pose, yaw_error_mod_pi};
+pub use pose::{PALLET_LONG_M, PALLET_SHORT_M, PalletPose, estimate_pose};
 pub use proposals::{ProposalConfig, propose, window_points};
 pub use tracker::{PalletTracker, StepEvents, TrackState, TrackerConfig};

@@ -74,12 +74,6 @@ pub fn estimate_pose(points: &[Point2], bbox: &PxBox, img: &ImageConfig) -> Opti
     })
 }
 
-/// Yaw difference of two pallet yaws modulo π, in `[0, π/2]`.
-pub fn yaw_error_mod_pi(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(std::f64::consts::PI);
-    d.min(std::f64::consts::PI - d)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -101,8 +95,8 @@ mod tests {
         let est = estimate_pose(&pts, &bbox, &img).unwrap();
         assert!((est.face_length_m - 0.8).abs() < 0.02, "{est:?}");
         assert!((est.pose.x_m - 2.6).abs() < 0.02 && est.pose.y_m.abs() < 0.02, "{est:?}");
-        assert!(yaw_error_mod_pi(est.pose.yaw_rad, 0.0) < 0.01, "{est:?}");
+        let yaw = est.pose.yaw_rad.rem_euclid(std::f64::consts::PI);
+        assert!(yaw.min(std::f64::consts::PI - yaw) < 0.01, "{est:?}");
         assert!(estimate_pose(&pts[..3], &bbox, &img).is_none());
-        assert!((yaw_error_mod_pi(0.1, std::f64::consts::PI - 0.1) - 0.2).abs() < 1e-12);
     }
 }

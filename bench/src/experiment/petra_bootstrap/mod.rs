@@ -15,7 +15,7 @@ mod data;
 mod evaluate;
 mod labels;
 mod preset;
-mod report;
+pub(crate) mod report;
 mod run;
 mod train;
 

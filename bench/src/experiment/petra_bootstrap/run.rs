@@ -10,9 +10,9 @@ use super::report::{
     training_rows, write_atomic,
 };
 use super::train::{PixelScores, TrainedCnn, pixel_scores, train_cnn};
+use crate::experiment::stage::Stage;
 use crate::label::{BootstrapConfig, KioConfig};
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use scanbench_detectors::nn::{UNet, UNetConfig};
 use scanbench_detectors::petra::{
@@ -21,7 +21,6 @@ use scanbench_detectors::petra::{
 };
 use scanbench_sim::scenario::derive_seed;
 use std::fmt::Write as _;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -58,32 +57,6 @@ pub struct SeedResult {
     pub ablation: Option<Vec<super::ablation::AblationRow>>,
     /// Wall time, seconds.
     pub wall_s: f64,
-}
-
-struct Stage {
-    progress: bool,
-    started: Instant,
-}
-
-impl Stage {
-    fn say(&self, msg: &str) {
-        if self.progress {
-            eprintln!("[{:>6.1} s] {msg}", self.started.elapsed().as_secs_f64());
-        }
-    }
-    fn bar(&self, what: &str) -> ProgressBar {
-        if !(self.progress && std::io::stderr().is_terminal() && std::env::var_os("CI").is_none()) {
-            return ProgressBar::hidden();
-        }
-        let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
-        if let Ok(style) =
-            ProgressStyle::with_template("{prefix:>12} [{bar:30}] {pos}/{len} {per_sec} eta {eta}")
-        {
-            bar.set_style(style.progress_chars("=> "));
-        }
-        bar.set_prefix(what.to_string());
-        bar
-    }
 }
 
 /// Runs every seed and writes the summary; returns the per-seed rows.
