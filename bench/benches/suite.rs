@@ -4,8 +4,11 @@
 
 mod cnn;
 mod generate;
+mod pallets;
 mod petra;
 mod raycast;
+mod track;
+mod world;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
@@ -14,6 +17,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = raycast::group, cnn::group, generate::group, petra::group
+    targets = raycast::group, world::group, generate::group, cnn::group, petra::group,
+        pallets::group, track::group
 }
 criterion_main!(benches);

@@ -21,12 +21,15 @@ enum Command {
     Render(scanbench::cli::render::RenderArgs),
     /// Generate a synthetic dataset from a recipe (CSV recordings + manifest).
     Generate(scanbench::cli::generate::GenerateArgs),
-    /// Run an end-to-end experiment (PeTra's bootstrapping refit) and write its report.
+    /// Run an end-to-end experiment (PeTra's bootstrapping refit, the pallet pipeline) and
+    /// write its report.
     Experiment(scanbench::cli::experiment::ExperimentArgs),
     /// Rerun the `ci` presets and check their KPIs against `results/kpi/baseline.toml`.
     Kpi(scanbench::cli::kpi::KpiArgs),
     /// Join `generate --shard` outputs into the dataset one run would have written.
     Merge(scanbench::cli::generate::MergeArgs),
+    /// Performance reports: scaling with size, and the latest criterion run as a table.
+    Perf(scanbench::cli::perf::PerfArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -39,5 +42,6 @@ fn main() -> anyhow::Result<()> {
         Command::Experiment(args) => scanbench::cli::experiment::run(args),
         Command::Kpi(args) => scanbench::cli::kpi::run(args),
         Command::Merge(args) => scanbench::cli::generate::run_merge(args),
+        Command::Perf(args) => scanbench::cli::perf::run(args),
     }
 }

@@ -2,6 +2,7 @@
 pub mod experiment;
 pub mod generate;
 pub mod kpi;
+pub mod perf;
 pub mod render;
 pub mod scan;
 pub mod score;

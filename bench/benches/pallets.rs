@@ -1,0 +1,61 @@
+//! Criterion group `pallets`: the thesis pipeline on one simulated S3000 scan (761 beams) of
+//! the EMARO lab with a Euro pallet 3 m ahead: drawing the 250² image, region proposals, and
+//! the whole detection (proposals → patch network → NMS) with the `ci` preset's narrow network
+//! and the thesis' Table 5.3 network (2.3 M parameters; seeded weights: the cost does not
+//! depend on training).
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion};
+use scanbench_detectors::nn::Sequential;
+use scanbench_detectors::pallet::{
+    DetectorConfig, ImageConfig, PalletDetector, ProposalConfig, ScanImage, patch_net_config,
+    propose,
+};
+use scanbench_sim::record::Simulator;
+use scanbench_sim::scenario::recipe::{Overrides, Recipe};
+
+fn pallet_scan() -> scanbench_types::LaserScan {
+    let recipe = Recipe::builtin("pallet_tracks").expect("recipe");
+    let overrides = Overrides { recordings: None, frames_per_recording: None };
+    let s = recipe.scenario(0, 0, overrides).expect("scenario");
+    let mut sim = Simulator::new(&s).expect("simulator");
+    // Frame 15 of 40: about 3.5 m from the pallet.
+    let mut frame = sim.next_frame().expect("frame").expect("first frame");
+    for _ in 0..15 {
+        frame = sim.next_frame().expect("frame").expect("frame");
+    }
+    frame.robot.scan
+}
+
+/// Registers the `pallets` group.
+pub fn group(c: &mut Criterion) {
+    let scan = pallet_scan();
+    let img = ImageConfig::thesis();
+    let props = ProposalConfig::default();
+    let mut g = c.benchmark_group("pallets");
+    g.warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2));
+    g.bench_function("image/s3000_761_250px", |b| {
+        b.iter(|| ScanImage::from_scan(black_box(&scan), &img))
+    });
+    let n_props = propose(&scan, &img, &props).len();
+    g.bench_function(format!("proposals/s3000_761_{n_props}_boxes"), |b| {
+        b.iter(|| propose(black_box(&scan), &img, &props))
+    });
+    let config = DetectorConfig {
+        image: img,
+        proposals: props,
+        patch: 32,
+        score_threshold: 0.5,
+        nms_overlap: 0.3,
+    };
+    for (name, filters, hidden) in [("ci_8x16", 8, 16), ("thesis_40x64", 40, 64)] {
+        let net = Sequential::new(patch_net_config(32, filters, hidden), 5).expect("net");
+        let det = PalletDetector { net, config };
+        g.bench_with_input(BenchmarkId::new("detect_scan", name), &name, |b, _| {
+            b.iter(|| det.detect(black_box(&scan)))
+        });
+    }
+    g.finish();
+}

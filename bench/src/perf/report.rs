@@ -1,0 +1,191 @@
+//! `scanbench perf report`: the latest criterion results (`target/criterion/**/new/`) as
+//! `results/perf/latest.md` (median, p95 of the per-iteration sample times, throughput) with
+//! the ratio to the previous committed run (`results/perf/latest.json`, rewritten).
+
+use crate::experiment::petra_bootstrap::report::write_atomic;
+use anyhow::Context;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// One benchmark's latest numbers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BenchResult {
+    /// `group/function/value`.
+    pub id: String,
+    /// Criterion group.
+    pub group: String,
+    /// Median, nanoseconds per iteration.
+    pub median_ns: f64,
+    /// 95th percentile of the sample means, nanoseconds per iteration.
+    pub p95_ns: Option<f64>,
+    /// Elements per iteration when the bench sets a throughput.
+    pub elements: Option<u64>,
+}
+
+#[derive(Deserialize)]
+struct BenchmarkJson {
+    group_id: String,
+    full_id: String,
+    throughput: Option<serde_json::Value>,
+}
+
+#[derive(Deserialize)]
+struct Estimate {
+    point_estimate: f64,
+}
+
+#[derive(Deserialize)]
+struct Estimates {
+    median: Estimate,
+}
+
+#[derive(Deserialize)]
+struct Sample {
+    iters: Vec<f64>,
+    times: Vec<f64>,
+}
+
+fn find_new_dirs(dir: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
+    for entry in std::fs::read_dir(dir)? {
+        let p = entry?.path();
+        if p.is_dir() {
+            if p.file_name().is_some_and(|n| n == "new") && p.join("estimates.json").exists() {
+                out.push(p);
+            } else {
+                find_new_dirs(&p, out)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(p: &Path) -> anyhow::Result<T> {
+    let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not criterion output", p.display()))
+}
+
+/// Every benchmark under `criterion_dir`, sorted by id. A directory without results is an
+/// error that says how to make some.
+pub fn collect(criterion_dir: &Path) -> anyhow::Result<Vec<BenchResult>> {
+    let mut dirs = Vec::new();
+    find_new_dirs(criterion_dir, &mut dirs).with_context(|| {
+        format!("{}: no criterion output (run `cargo bench` first)", criterion_dir.display())
+    })?;
+    anyhow::ensure!(
+        !dirs.is_empty(),
+        "{}: no criterion results (run `cargo bench` first)",
+        criterion_dir.display()
+    );
+    let mut out = Vec::new();
+    for d in dirs {
+        let b: BenchmarkJson = read_json(&d.join("benchmark.json"))?;
+        let e: Estimates = read_json(&d.join("estimates.json"))?;
+        let p95_ns = read_json::<Sample>(&d.join("sample.json")).ok().and_then(|s| {
+            let mut per: Vec<f64> = s
+                .iters
+                .iter()
+                .zip(&s.times)
+                .filter(|(i, _)| **i > 0.0)
+                .map(|(i, t)| t / i)
+                .collect();
+            per.sort_by(f64::total_cmp);
+            (!per.is_empty())
+                .then(|| per[((per.len() as f64 * 0.95).ceil() as usize).clamp(1, per.len()) - 1])
+        });
+        let elements =
+            b.throughput.as_ref().and_then(|t| t.get("Elements")).and_then(|v| v.as_u64());
+        out.push(BenchResult {
+            id: b.full_id,
+            group: b.group_id,
+            median_ns: e.median.point_estimate,
+            p95_ns,
+            elements,
+        });
+    }
+    out.sort_by(|a, b| a.id.cmp(&b.id));
+    Ok(out)
+}
+
+fn time(ns: f64) -> String {
+    match ns {
+        n if n >= 1e9 => format!("{:.2} s", n / 1e9),
+        n if n >= 1e6 => format!("{:.2} ms", n / 1e6),
+        n if n >= 1e3 => format!("{:.2} µs", n / 1e3),
+        n => format!("{n:.0} ns"),
+    }
+}
+
+/// The Markdown table, with ratios to `previous` (median now ÷ median then).
+pub fn markdown(results: &[BenchResult], previous: &BTreeMap<String, f64>, header: &str) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Latest criterion run (`scanbench perf report`)\n\n{header}\n");
+    let mut group = "";
+    for r in results {
+        if r.group != group {
+            group = &r.group;
+            let _ = writeln!(
+                s,
+                "\n## `{group}`\n\n| benchmark | median | p95 | throughput | ÷ previous |\n| --- | ---: | ---: | ---: | ---: |"
+            );
+        }
+        let thr =
+            r.elements.map_or("—".into(), |e| format!("{:.3} M/s", e as f64 / r.median_ns * 1e3));
+        let ratio =
+            previous.get(&r.id).map_or("new".into(), |p| format!("{:.2}×", r.median_ns / p));
+        let _ = writeln!(
+            s,
+            "| `{}` | {} | {} | {} | {} |",
+            r.id,
+            time(r.median_ns),
+            r.p95_ns.map_or("—".into(), time),
+            thr,
+            ratio
+        );
+    }
+    s
+}
+
+/// Writes `latest.md` and `latest.json` into `out` from `criterion_dir`; returns the count.
+pub fn write(criterion_dir: &Path, out: &Path, header: &str) -> anyhow::Result<usize> {
+    let results = collect(criterion_dir)?;
+    let json = out.join("latest.json");
+    let previous: BTreeMap<String, f64> = if json.exists() {
+        let old: Vec<BenchResult> = read_json(&json)?;
+        old.into_iter().map(|r| (r.id, r.median_ns)).collect()
+    } else {
+        BTreeMap::new()
+    };
+    std::fs::create_dir_all(out)?;
+    write_atomic(&out.join("latest.md"), markdown(&results, &previous, header).as_bytes())?;
+    write_atomic(&json, serde_json::to_string_pretty(&results)?.as_bytes())?;
+    Ok(results.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_criterion_layout_and_reports_ratios() {
+        let dir = std::env::temp_dir().join(format!("scanbench-perf-{}", std::process::id()));
+        let new = dir.join("crit/g/f_1/new");
+        std::fs::create_dir_all(&new).unwrap();
+        std::fs::write(new.join("benchmark.json"), r#"{"group_id":"g","function_id":"f","value_str":"1","throughput":{"Elements":1000},"full_id":"g/f/1","directory_name":"g/f_1","title":"g/f/1"}"#).unwrap();
+        std::fs::write(
+            new.join("estimates.json"),
+            r#"{"median":{"point_estimate":2000.0,"standard_error":1.0}}"#,
+        )
+        .unwrap();
+        std::fs::write(new.join("sample.json"), r#"{"sampling_mode":"Flat","iters":[2.0,2.0,2.0,2.0],"times":[3000.0,4000.0,5000.0,9000.0]}"#).unwrap();
+        let results = collect(&dir.join("crit")).unwrap();
+        assert_eq!(results.len(), 1);
+        assert_eq!(results[0].p95_ns, Some(4500.0));
+        let md = markdown(&results, &BTreeMap::from([("g/f/1".to_string(), 1000.0)]), "h");
+        assert!(md.contains("| `g/f/1` | 2.00 µs | 4.50 µs | 500.000 M/s | 2.00× |"), "{md}");
+        let err = collect(&dir.join("missing")).unwrap_err().to_string();
+        assert!(err.contains("cargo bench"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
