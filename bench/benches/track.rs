@@ -6,7 +6,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput};
-use scanbench_detectors::pallet::{PalletTracker, PxBox, ScoredBox, TrackerConfig as PalletCfg};
+use scanbench_detectors::pallet::{PalletTracker, TrackerConfig as PalletCfg};
 use scanbench_detectors::petra::{Tracker, TrackerConfig};
 use scanbench_types::Detection;
 
@@ -28,17 +28,7 @@ pub fn group(c: &mut Criterion) {
                 tracker.update(t, black_box(&people), &[]).expect("update")
             })
         });
-        let boxes: Vec<ScoredBox> = (0..n)
-            .map(|k| ScoredBox {
-                bbox: PxBox::from_center(
-                    12.0 + 24.0 * (k % 10) as f64,
-                    12.0 + 24.0 * (k / 10) as f64,
-                    20.0,
-                    8.0,
-                ),
-                score: 0.9,
-            })
-            .collect();
+        let boxes = scanbench::perf::scaling::grid_boxes(n);
         let mut pallets = PalletTracker::new(PalletCfg::default());
         pallets.step(&boxes);
         g.bench_with_input(BenchmarkId::new("pallet_boxes", format!("{n}_tracks")), &n, |b, _| {

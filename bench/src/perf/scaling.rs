@@ -96,7 +96,9 @@ fn scan_cost(scene: &PlanarScene, beams: usize, samples: usize) -> f64 {
     })
 }
 
-fn crowd_cost(n: usize, samples: usize) -> f64 {
+/// Benchmark fixture: an empty 20 m × 20 m hall and `n` (≤ 100) people on a 1.8 m grid in
+/// it, each wandering between random goals of the hall.
+pub fn hall_crowd(n: usize) -> (PlanarScene, Crowd) {
     let scene = PlanarScene {
         segments: box_segments(Point2::new(0.0, 0.0), Point2::new(20.0, 20.0), HitKind::Wall),
         discs: Vec::new(),
@@ -116,12 +118,12 @@ fn crowd_cost(n: usize, samples: usize) -> f64 {
                 .expect("person")
         })
         .collect();
-    let mut crowd = Crowd::new(people).expect("crowd");
-    median_us(samples, 5.0, || crowd.step(0.1, &scene, None).expect("crowd step"))
+    (scene, Crowd::new(people).expect("crowd"))
 }
 
-fn tracker_cost(n: usize, samples: usize) -> f64 {
-    let boxes: Vec<ScoredBox> = (0..n)
+/// Benchmark fixture: `n` (≤ 100) pallet-sized detection boxes on a 24 px grid.
+pub fn grid_boxes(n: usize) -> Vec<ScoredBox> {
+    (0..n)
         .map(|k| ScoredBox {
             bbox: PxBox::from_center(
                 12.0 + 24.0 * (k % 10) as f64,
@@ -131,7 +133,16 @@ fn tracker_cost(n: usize, samples: usize) -> f64 {
             ),
             score: 0.9,
         })
-        .collect();
+        .collect()
+}
+
+fn crowd_cost(n: usize, samples: usize) -> f64 {
+    let (scene, mut crowd) = hall_crowd(n);
+    median_us(samples, 5.0, || crowd.step(0.1, &scene, None).expect("crowd step"))
+}
+
+fn tracker_cost(n: usize, samples: usize) -> f64 {
+    let boxes = grid_boxes(n);
     let mut tracker = PalletTracker::new(TrackerConfig::default());
     tracker.step(&boxes);
     median_us(samples, 5.0, || {

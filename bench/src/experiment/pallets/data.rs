@@ -3,10 +3,9 @@
 
 use anyhow::Context;
 use indicatif::ProgressBar;
-use rayon::prelude::*;
 use scanbench_detectors::pallet::{ImageConfig, PxBox};
 use scanbench_sim::record::{Frame, Simulator};
-use scanbench_sim::scenario::recipe::{Overrides, Recipe};
+use scanbench_sim::scenario::recipe::Overrides;
 use scanbench_types::{HitKind, LaserScan, Point2, Pose2};
 
 /// A pallet as the truth sees it in one frame.
@@ -100,28 +99,18 @@ pub fn simulate(
     bar: &ProgressBar,
 ) -> anyhow::Result<Vec<PalletRecording>> {
     anyhow::ensure!(stride >= 1, "stride of `{recipe}` must be at least 1");
-    let recipe = Recipe::builtin(recipe).with_context(|| format!("recipe `{recipe}`"))?;
     let overrides = Overrides { recordings, frames_per_recording: frames };
-    let n = recipe.recording_count(overrides);
-    anyhow::ensure!(n >= 1, "set `{}` has no recordings", recipe.name);
-    let total: u64 = (0..n).map(|i| u64::from(recipe.frames_of(i, overrides))).sum();
-    bar.set_length(total);
-    bar.set_position(0);
-    (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let scenario = recipe.scenario(seed, i, overrides)?;
-            let mut sim = Simulator::new(&scenario)
-                .with_context(|| format!("scenario `{}`", scenario.name))?;
-            let mut frames = Vec::new();
-            while let Some(frame) = sim.next_frame()? {
-                bar.inc(1);
-                if frame.index % stride == 0 {
-                    let pallets = frame_truth(&frame, img);
-                    frames.push(PalletFrame { scan: frame.robot.scan, pallets });
-                }
+    crate::experiment::for_each_recording(recipe, seed, overrides, bar, |scenario| {
+        let mut sim =
+            Simulator::new(scenario).with_context(|| format!("scenario `{}`", scenario.name))?;
+        let mut frames = Vec::new();
+        while let Some(frame) = sim.next_frame()? {
+            bar.inc(1);
+            if frame.index % stride == 0 {
+                let pallets = frame_truth(&frame, img);
+                frames.push(PalletFrame { scan: frame.robot.scan, pallets });
             }
-            Ok(PalletRecording { name: scenario.name.clone(), frames })
-        })
-        .collect()
+        }
+        Ok(PalletRecording { name: scenario.name.clone(), frames })
+    })
 }

@@ -5,11 +5,10 @@
 use super::preset::SetSize;
 use anyhow::Context;
 use indicatif::ProgressBar;
-use rayon::prelude::*;
 use scanbench_sim::agents::{Rtls, RtlsConfig, RtlsTag};
 use scanbench_sim::record::Simulator;
 use scanbench_sim::scenario::derive_seed;
-use scanbench_sim::scenario::recipe::{Overrides, Recipe};
+use scanbench_sim::scenario::recipe::Overrides;
 use scanbench_types::{LaserScan, Point2, Pose2, ScanTruth};
 use std::collections::BTreeMap;
 
@@ -109,21 +108,11 @@ pub fn simulate(
     bar: &ProgressBar,
 ) -> anyhow::Result<Vec<RecordingData>> {
     anyhow::ensure!(size.stride >= 1, "stride of set `{recipe}` must be at least 1");
-    let recipe = Recipe::builtin(recipe).with_context(|| format!("recipe `{recipe}`"))?;
     let overrides =
         Overrides { recordings: size.recordings, frames_per_recording: size.frames_per_recording };
-    let n = recipe.recording_count(overrides);
-    anyhow::ensure!(n >= 1, "set `{}` has no recordings", recipe.name);
-    let total: u64 = (0..n).map(|i| u64::from(recipe.frames_of(i, overrides))).sum();
-    bar.set_length(total);
-    bar.set_position(0);
-    (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let scenario = recipe.scenario(seed, i, overrides)?;
-            simulate_one(&scenario, size.stride, bar)
-        })
-        .collect()
+    crate::experiment::for_each_recording(recipe, seed, overrides, bar, |scenario| {
+        simulate_one(scenario, size.stride, bar)
+    })
 }
 
 /// An RTLS with one tag per person of the scenario (for the tag-count and error ablation).
