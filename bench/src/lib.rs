@@ -7,4 +7,5 @@ mod font;
 pub mod generate;
 pub mod kpi;
 pub mod label;
+pub mod ros;
 pub mod score;
