@@ -17,8 +17,13 @@ enum Command {
     Score(scanbench::cli::score::ScoreArgs),
     /// Cast one LIDAR scan of a scene; print a summary, write it with per-beam labels.
     Scan(scanbench::cli::scan::ScanArgs),
-    /// Draw a scene, the robot, its beams and the hits coloured by label to a PNG.
+    /// Draw a scene, the robot, its beams and the hits coloured by label to a PNG; or the
+    /// frames of a recording to PNGs and an animated GIF.
     Render(scanbench::cli::render::RenderArgs),
+    /// Export a recording to a ROS 2 MCAP file (scan, odom, tf, ground-truth markers, RTLS).
+    ExportMcap(scanbench::cli::ros::ExportMcapArgs),
+    /// Run a people detector and tracker on the scans of an MCAP file or ROS 1 bag.
+    Detect(scanbench::cli::ros::DetectArgs),
     /// Generate a synthetic dataset from a recipe (CSV recordings + manifest).
     Generate(scanbench::cli::generate::GenerateArgs),
     /// Run an end-to-end experiment (PeTra's bootstrapping refit) and write its report.
@@ -35,6 +40,8 @@ fn main() -> anyhow::Result<()> {
         Command::Score(args) => scanbench::cli::score::run(args),
         Command::Scan(args) => scanbench::cli::scan::run(args),
         Command::Render(args) => scanbench::cli::render::run(args),
+        Command::ExportMcap(args) => scanbench::cli::ros::run_export(args),
+        Command::Detect(args) => scanbench::cli::ros::run_detect(args),
         Command::Generate(args) => scanbench::cli::generate::run(args),
         Command::Experiment(args) => scanbench::cli::experiment::run(args),
         Command::Kpi(args) => scanbench::cli::kpi::run(args),

@@ -3,5 +3,6 @@ pub mod experiment;
 pub mod generate;
 pub mod kpi;
 pub mod render;
+pub mod ros;
 pub mod scan;
 pub mod score;
