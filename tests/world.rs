@@ -111,6 +111,7 @@ fn render_writes_a_png() {
         out: Some(out.clone()),
         px_per_m: Some(30.0),
         no_scan: false,
+        recording: Default::default(),
     };
     render::run(args).unwrap();
     let bytes = std::fs::read(&out).unwrap();

@@ -1,8 +1,10 @@
 //! `scanbench render`: draws a scene at the sensor's scan height, the robot, its beams and hits
-//! coloured by their ground-truth label, to a PNG.
+//! coloured by their ground-truth label, to a PNG; or the frames of a recording to PNG frames
+//! and an animated GIF.
 //!
 //! ```text
 //! scanbench render --scene leon_home_apartment [--sensor urg-04lx] [--mount NAME] [--out apt.png]
+//! scanbench render --recording DIR [--frames 0..30] [--out-dir DIR] [--gif FILE] [--width 600]
 //! ```
 //!
 //! Shapes the scan plane cuts are dark, shapes above or below it light; rooms are tinted and
@@ -10,18 +12,30 @@
 
 use super::scan::{Setup, SetupArgs};
 use crate::font::{FONT, ensure_font};
+use crate::generate::Recording;
 use anyhow::Context as _;
+use image::codecs::gif::{GifEncoder, Repeat};
+use image::{Delay, Frame, ImageFormat, RgbImage, RgbaImage};
 use plotters::prelude::*;
 use scanbench_sim::scene::{Geometry, Scene};
-use scanbench_types::{HitKind, Point2, Pose2};
+use scanbench_types::{HitKind, LaserScan, Point2, Pose2, ScanTruth};
 use std::path::PathBuf;
 
 /// Arguments of `scanbench render`.
 #[derive(Debug, clap::Args)]
+#[command(after_help = "With --recording, draws each frame of a recording folder (as `scanbench \
+generate` writes it): the scene at the scan height, the beams, the hits coloured by their \
+per-beam label, the true people (legs and body), the robot, and the detections of a \
+`detections.csv` in the folder if there is one (as `scanbench detect --out` writes it, laser \
+frame). Example:\n  scanbench render --recording data/corridor_eval_0000 --frames 0..25 \
+--out-dir frames/ --gif corridor.gif")]
 pub struct RenderArgs {
     /// Scene, robot, sensor and noise.
     #[command(flatten)]
     pub setup: SetupArgs,
+    /// Frames of a recording instead of one scan of `--scene`.
+    #[command(flatten)]
+    pub recording: RecordingArgs,
     /// Output PNG (default: `<scene>.png`).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -31,6 +45,49 @@ pub struct RenderArgs {
     /// Draw the scene only, without a scan.
     #[arg(long)]
     pub no_scan: bool,
+}
+
+/// The `--recording` options of `scanbench render`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RecordingArgs {
+    /// Render the frames of this recording folder instead of one scan of `--scene`.
+    #[arg(long)]
+    pub recording: Option<PathBuf>,
+    /// Frames of the recording to draw, `a..b` (b excluded) or `a..=b` (default: all).
+    #[arg(long, value_parser = parse_frames, requires = "recording")]
+    pub frames: Option<std::ops::Range<usize>>,
+    /// Folder for one PNG per frame (`frame_0000.png`, ...).
+    #[arg(long, requires = "recording")]
+    pub out_dir: Option<PathBuf>,
+    /// Animated GIF of the frames (10 frames a second).
+    #[arg(long, requires = "recording")]
+    pub gif: Option<PathBuf>,
+    /// Width of a recording frame, pixels.
+    #[arg(long, default_value_t = 600, requires = "recording")]
+    pub width: u32,
+}
+
+impl Default for RecordingArgs {
+    fn default() -> Self {
+        Self { recording: None, frames: None, out_dir: None, gif: None, width: 600 }
+    }
+}
+
+/// `a..b` or `a..=b` → a half-open frame range.
+pub fn parse_frames(s: &str) -> Result<std::ops::Range<usize>, String> {
+    let (a, b, inclusive) = if let Some((a, b)) = s.split_once("..=") {
+        (a, b, true)
+    } else if let Some((a, b)) = s.split_once("..") {
+        (a, b, false)
+    } else {
+        return Err(format!("expected a..b or a..=b, got `{s}`"));
+    };
+    let num = |t: &str| t.trim().parse::<usize>().map_err(|e| format!("`{t}`: {e}"));
+    let (a, b) = (num(a)?, num(b)? + usize::from(inclusive));
+    if b <= a {
+        return Err(format!("empty frame range `{s}`"));
+    }
+    Ok(a..b)
 }
 
 /// World → pixel mapping.
@@ -74,7 +131,13 @@ const ROOM_TINTS: [RGBColor; 5] = [
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 
-fn draw_scene(area: &Area<'_>, v: &View, scene: &Scene, height_m: f64) -> anyhow::Result<()> {
+fn draw_scene(
+    area: &Area<'_>,
+    v: &View,
+    scene: &Scene,
+    height_m: f64,
+    labels: bool,
+) -> anyhow::Result<()> {
     let small = (FONT, (v.s * 0.12).clamp(14.0, 18.0)).into_font().color(&RGBColor(120, 120, 120));
     for (i, room) in scene.rooms.iter().enumerate() {
         let pts: Vec<_> = room.polygon.iter().map(|&p| v.px(p)).collect();
@@ -112,6 +175,9 @@ fn draw_scene(area: &Area<'_>, v: &View, scene: &Scene, height_m: f64) -> anyhow
             }
         }
     }
+    if !labels {
+        return Ok(());
+    }
     for room in &scene.rooms {
         let n = room.polygon.len() as f64;
         let c = room.polygon.iter().fold(Point2::new(0.0, 0.0), |a, &p| a + p * (1.0 / n));
@@ -131,6 +197,43 @@ fn draw_scene(area: &Area<'_>, v: &View, scene: &Scene, height_m: f64) -> anyhow
     }
     for m in &scene.robot_mounts {
         draw_robot(area, v, &m.pose_in_world, 0.12, RGBColor(120, 120, 200), false)?;
+    }
+    Ok(())
+}
+
+/// The beams of `scan` from `origin` (to the exact hit, or to `range_max_m`) and its returns
+/// coloured by their true label; a lost return is a ring at the exact hit.
+fn draw_beams(
+    area: &Area<'_>,
+    v: &View,
+    scan: &LaserScan,
+    truth: &ScanTruth,
+    origin: &Pose2,
+    range_max_m: f64,
+    dot_px: i32,
+) -> anyhow::Result<()> {
+    let o = v.px(origin.translation());
+    for (i, (r, b)) in scan.ranges.iter().zip(&truth.beams).enumerate() {
+        let a = scan.beam_angle(i);
+        let dir = Point2::new(a.cos(), a.sin());
+        let end_m = if b.range_m.is_finite() { b.range_m as f64 } else { range_max_m };
+        let end = v.px(origin.transform_point(dir * end_m));
+        let ray = if b.range_m.is_finite() {
+            RGBColor(250, 200, 60).mix(0.35)
+        } else {
+            RGBColor(250, 200, 60).mix(0.12)
+        };
+        area.draw(&PathElement::new(vec![o, end], ray.stroke_width(1)))?;
+        if r.is_finite() {
+            let p = v.px(origin.transform_point(dir * *r as f64));
+            area.draw(&Circle::new(p, dot_px, label_colour(&b.hit).filled()))?;
+        } else if b.range_m.is_finite() {
+            area.draw(&Circle::new(
+                end,
+                dot_px + 1,
+                label_colour(&HitKind::Nothing).stroke_width(1),
+            ))?;
+        }
     }
     Ok(())
 }
@@ -183,6 +286,16 @@ fn legend(area: &Area<'_>, x0: i32, y: i32) -> anyhow::Result<()> {
 /// Runs `scanbench render`.
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     ensure_font();
+    if let Some(dir) = &args.recording.recording {
+        let r = &args.recording;
+        let frames = RecordingFrames {
+            frames: r.frames.clone(),
+            out_dir: r.out_dir.clone(),
+            gif: r.gif.clone(),
+            width_px: r.width,
+        };
+        return render_recording(dir, &frames);
+    }
     let mut setup = Setup::new(&args.setup)?;
     let scene = setup.scene.clone();
     let (w_m, h_m) = scene.bounds.size();
@@ -196,36 +309,13 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     {
         let area = BitMapBackend::new(&out, (width.max(1100), height)).into_drawing_area();
         area.fill(&WHITE)?;
-        draw_scene(&area, &v, &scene, height_m)?;
+        draw_scene(&area, &v, &scene, height_m, true)?;
         let cfg = setup.lidar.config().clone();
         let mut title =
             format!("{}: {:.1} m × {:.1} m, scan plane at {:.2} m", scene.name, w_m, h_m, height_m);
         if !args.no_scan {
             let (scan, truth) = setup.scan(args.setup.caster, args.setup.seed, 0.0);
-            let origin = setup.sensor_in_world;
-            let o = v.px(origin.translation());
-            for (i, (r, b)) in scan.ranges.iter().zip(&truth.beams).enumerate() {
-                let a = scan.beam_angle(i);
-                let dir = Point2::new(a.cos(), a.sin());
-                let end_m = if b.range_m.is_finite() { b.range_m as f64 } else { cfg.range_max_m };
-                let end = v.px(origin.transform_point(dir * end_m));
-                let ray = if b.range_m.is_finite() {
-                    RGBColor(250, 200, 60).mix(0.35)
-                } else {
-                    RGBColor(250, 200, 60).mix(0.12)
-                };
-                area.draw(&PathElement::new(vec![o, end], ray.stroke_width(1)))?;
-                if r.is_finite() {
-                    let p = v.px(origin.transform_point(dir * *r as f64));
-                    area.draw(&Circle::new(p, 2, label_colour(&b.hit).filled()))?;
-                } else if b.range_m.is_finite() {
-                    area.draw(&Circle::new(
-                        end,
-                        3,
-                        label_colour(&HitKind::Nothing).stroke_width(1),
-                    ))?;
-                }
-            }
+            draw_beams(&area, &v, &scan, &truth, &setup.sensor_in_world, cfg.range_max_m, 2)?;
             draw_robot(&area, &v, &setup.robot_in_world, 0.25, RGBColor(40, 40, 200), true)?;
             let noise = if args.setup.no_noise {
                 "no noise".to_string()
@@ -251,4 +341,198 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     }
     println!("wrote {} ({} × {} px, {:.0} px/m)", out.display(), width.max(1100), height, s);
     Ok(())
+}
+
+/// What `render --recording` writes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordingFrames {
+    /// Frames to draw (default: all).
+    pub frames: Option<std::ops::Range<usize>>,
+    /// Folder for one PNG per frame.
+    pub out_dir: Option<PathBuf>,
+    /// Animated GIF.
+    pub gif: Option<PathBuf>,
+    /// Frame width, pixels.
+    pub width_px: u32,
+}
+
+/// Draws frame `k` of `rec` into an RGB image `width_px` wide: scene (no room names), beams,
+/// hits by label, true legs (filled) and bodies (green rings), `detections` (world frame,
+/// orange crosses), the robot, and a one-line title.
+fn draw_recording_frame(
+    rec: &Recording,
+    scene: &Scene,
+    height_m: f64,
+    k: usize,
+    detections: &[Point2],
+    width_px: u32,
+) -> anyhow::Result<RgbImage> {
+    let f = &rec.frames[k];
+    let (w_m, h_m) = scene.bounds.size();
+    let (margin, top, bottom) = (8, 24, 8);
+    let s = (f64::from(width_px) - 2.0 * f64::from(margin)) / w_m;
+    let height = (h_m * s).round() as u32 + (top + bottom) as u32;
+    let v = View { x_min: scene.bounds.min.x, y_max: scene.bounds.max.y, s, left: margin, top };
+    let mut buf = vec![255u8; (width_px * height * 3) as usize];
+    {
+        let area = BitMapBackend::with_buffer(&mut buf, (width_px, height)).into_drawing_area();
+        draw_scene(&area, &v, scene, height_m, false)?;
+        let range_max = f64::from(rec.meta.scan_header.range_max);
+        let sensor = f.truth.sensor_pose_in_world;
+        draw_beams(&area, &v, &f.robot.scan, &f.truth.scan, &sensor, range_max, 2)?;
+        for p in &f.truth.people {
+            let r = ((p.leg_radius_m * s).round() as i32).max(2);
+            for (leg, hit) in [
+                (p.left_leg, HitKind::LeftLeg { person: p.id }),
+                (p.right_leg, HitKind::RightLeg { person: p.id }),
+            ] {
+                area.draw(&Circle::new(v.px(leg), r, label_colour(&hit).mix(0.5).filled()))?;
+            }
+            let body = ((0.25 * s).round() as i32).max(4);
+            area.draw(&Circle::new(v.px(p.center), body, RGBColor(20, 160, 40).stroke_width(2)))?;
+        }
+        let orange = RGBColor(255, 120, 0);
+        for d in detections {
+            let (x, y) = v.px(*d);
+            area.draw(&PathElement::new(
+                vec![(x - 5, y - 5), (x + 5, y + 5)],
+                orange.stroke_width(3),
+            ))?;
+            area.draw(&PathElement::new(
+                vec![(x - 5, y + 5), (x + 5, y - 5)],
+                orange.stroke_width(3),
+            ))?;
+        }
+        draw_robot(&area, &v, &f.truth.robot_pose_in_world, 0.25, RGBColor(40, 40, 200), true)?;
+        let mut title = format!(
+            "{}  frame {k}  t = {:.1} s  {} people",
+            rec.meta.name,
+            f.stamp_s,
+            f.truth.people.len()
+        );
+        if !detections.is_empty() {
+            title.push_str(&format!(", {} detected", detections.len()));
+        }
+        area.draw(&Text::new(title, (margin, 4), (FONT, 15.0).into_font().color(&BLACK)))?;
+        area.present()?;
+    }
+    RgbImage::from_raw(width_px, height, buf).context("frame buffer has the wrong size")
+}
+
+/// `scanbench render --recording`: PNG frames and/or an animated GIF of a recording.
+pub fn render_recording(dir: &std::path::Path, opts: &RecordingFrames) -> anyhow::Result<()> {
+    ensure_font();
+    anyhow::ensure!(
+        opts.out_dir.is_some() || opts.gif.is_some(),
+        "give --out-dir (PNG frames) and/or --gif (animation)"
+    );
+    anyhow::ensure!((200..=4000).contains(&opts.width_px), "--width must be 200..=4000 pixels");
+    let rec = Recording::load(dir).with_context(|| format!("loading {}", dir.display()))?;
+    let n = rec.frames.len();
+    let range = opts.frames.clone().unwrap_or(0..n);
+    anyhow::ensure!(
+        range.start < n,
+        "frames {}..{} are beyond the recording's {n} frames",
+        range.start,
+        range.end
+    );
+    let range = range.start..range.end.min(n);
+    let scene = Scene::from_name_or_path(&rec.meta.scenario.scene)?;
+    let height_m = scene.sensor_mount(&rec.meta.scenario.sensor.mount).map_or(0.2, |m| m.height_m);
+    // Detections of `scanbench detect --out DIR` (laser frame), if the folder has them.
+    let det_path = dir.join("detections.csv");
+    let mut detections: Vec<Vec<Point2>> = vec![Vec::new(); n];
+    if det_path.is_file() {
+        for (k, x, y) in crate::ros::detect::read_detections_csv(&det_path)? {
+            if let Some(list) = detections.get_mut(k) {
+                list.push(
+                    rec.frames[k].truth.sensor_pose_in_world.transform_point(Point2::new(x, y)),
+                );
+            }
+        }
+    }
+    let mut images = Vec::with_capacity(range.len());
+    for k in range.clone() {
+        let img = draw_recording_frame(&rec, &scene, height_m, k, &detections[k], opts.width_px)?;
+        if let Some(out_dir) = &opts.out_dir {
+            let path = out_dir.join(format!("frame_{k:04}.png"));
+            crate::ros::write_atomically(&path, |w| Ok(img.write_to(w, ImageFormat::Png)?))?;
+        }
+        images.push(img);
+    }
+    if let Some(gif) = &opts.gif {
+        crate::ros::write_atomically(gif, |w| {
+            let mut enc = GifEncoder::new_with_speed(w, 10);
+            enc.set_repeat(Repeat::Infinite)?;
+            for img in &images {
+                let rgba: RgbaImage = image::DynamicImage::ImageRgb8(img.clone()).into_rgba8();
+                enc.encode_frame(Frame::from_parts(
+                    rgba,
+                    0,
+                    0,
+                    Delay::from_numer_denom_ms(100, 1),
+                ))?;
+            }
+            Ok(())
+        })?;
+    }
+    let what: Vec<String> = opts
+        .out_dir
+        .iter()
+        .map(|d| format!("{} PNG frames in {}", images.len(), d.display()))
+        .chain(opts.gif.iter().map(|g| format!("{} ({} frames)", g.display(), images.len())))
+        .collect();
+    println!("wrote {}", what.join(" and "));
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::write_recording;
+    use scanbench_sim::scenario::recipe::{Overrides, Recipe};
+
+    #[test]
+    fn frame_ranges_parse() {
+        assert_eq!(parse_frames("0..25"), Ok(0..25));
+        assert_eq!(parse_frames("3..=4"), Ok(3..5));
+        assert!(parse_frames("5..5").is_err());
+        assert!(parse_frames("7").is_err());
+        assert!(parse_frames("a..3").is_err());
+    }
+
+    #[test]
+    fn recording_renders_to_png_frames_and_a_gif() {
+        let recipe = Recipe::builtin("corridor_eval").unwrap();
+        let overrides = Overrides { recordings: None, frames_per_recording: Some(3) };
+        let scenario = recipe.scenario(0, 1, overrides).unwrap();
+        let dir = std::env::temp_dir().join(format!("scanbench-render-{}", std::process::id()));
+        std::fs::remove_dir_all(&dir).ok();
+        let rec_dir = dir.join("rec");
+        std::fs::create_dir_all(&rec_dir).unwrap();
+        write_recording(&scenario, "render", 1, &rec_dir, || {}).unwrap();
+        // A detections.csv (laser frame) is drawn when present.
+        std::fs::write(
+            rec_dir.join("detections.csv"),
+            "frame,time_s,id,x_m,y_m,score\n1,0.1,0,1.0,0.0,0.9\n",
+        )
+        .unwrap();
+        let opts = RecordingFrames {
+            frames: Some(1..3),
+            out_dir: Some(dir.join("frames")),
+            gif: Some(dir.join("anim.gif")),
+            width_px: 400,
+        };
+        render_recording(&rec_dir, &opts).unwrap();
+        let png = image::open(dir.join("frames/frame_0001.png")).unwrap();
+        assert_eq!(png.width(), 400);
+        assert!(dir.join("frames/frame_0002.png").is_file());
+        assert!(!dir.join("frames/frame_0000.png").exists());
+        let gif = std::fs::read(dir.join("anim.gif")).unwrap();
+        assert!(gif.starts_with(b"GIF89a"));
+        let too_far = RecordingFrames { frames: Some(10..12), ..opts };
+        let err = render_recording(&rec_dir, &too_far).unwrap_err();
+        assert!(err.to_string().contains("beyond the recording's 3 frames"), "{err}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
