@@ -347,3 +347,38 @@ fn detection_on_an_imported_recording_writes_csv_and_mcap() {
     let err = AnyDetector::new(DetectorChoice::PublishedPetra, Path::new("/nonexistent"));
     assert!(format!("{:#}", err.err().unwrap()).contains("not found"));
 }
+
+#[test]
+fn commands_on_bad_input_write_nothing() {
+    use crate::cli::ros::{DetectArgs, ExportMcapArgs, run_detect, run_export};
+    let dir = temp_dir("cli");
+    let garbage = dir.join("garbage.bag");
+    std::fs::write(&garbage, b"#ROSBAG V2.0\n\x10\x00\x00\x00short").unwrap();
+    let out = dir.join("out");
+    let args = |bag: PathBuf, topic: &str| DetectArgs {
+        bag,
+        topic: topic.into(),
+        odom_topic: "/odom".into(),
+        detector: DetectorChoice::Baseline,
+        petra_models: None,
+        out: out.clone(),
+        mcap: Some(dir.join("det.mcap")),
+    };
+    let msg = format!("{:#}", run_detect(args(garbage.clone(), "/scan")).unwrap_err());
+    assert!(msg.contains("garbage.bag") && msg.contains("truncated"), "{msg}");
+    let (_, mcap) = fixture();
+    let good = dir.join("good.mcap");
+    std::fs::write(&good, mcap).unwrap();
+    let msg = format!("{:#}", run_detect(args(good, "/tf")).unwrap_err());
+    assert!(msg.contains("carries tf2_msgs/msg/TFMessage"), "{msg}");
+    let bad_rec =
+        ExportMcapArgs { recording: dir.join("no_such_recording"), out: dir.join("x.mcap") };
+    assert!(run_export(bad_rec).is_err());
+    let mut left: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["garbage.bag", "good.mcap"], "outputs or temporary files left behind");
+    std::fs::remove_dir_all(&dir).ok();
+}
