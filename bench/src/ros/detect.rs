@@ -71,7 +71,8 @@ impl AnyDetector {
     }
 }
 
-/// Runs `detector` and a fresh PeTra tracker (laser frame) over `scans`.
+/// Runs `detector` and a fresh PeTra tracker (laser frame) over `scans`. A header stamp that
+/// goes backwards (real bags are in receive order) is held at the previous one for the tracker.
 pub fn run_detection(
     detector: &mut AnyDetector,
     scans: &[LaserScan],
@@ -79,10 +80,12 @@ pub fn run_detection(
 ) -> anyhow::Result<Vec<DetectedFrame>> {
     let mut tracker = Tracker::new(TrackerConfig::default())?;
     let mut out = Vec::with_capacity(scans.len());
+    let mut last_s = f64::NEG_INFINITY;
     for (k, scan) in scans.iter().enumerate() {
         let (people, legs) = detector.detect(scan).with_context(|| format!("scan {k}"))?;
+        last_s = scan.stamp_s.max(last_s);
         let tracks = tracker
-            .update(scan.stamp_s, &people, &legs)
+            .update(last_s, &people, &legs)
             .with_context(|| format!("tracking scan {k} (stamp {} s)", scan.stamp_s))?;
         out.push(DetectedFrame {
             scan: scan.clone(),

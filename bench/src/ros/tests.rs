@@ -344,6 +344,10 @@ fn detection_on_an_imported_recording_writes_csv_and_mcap() {
     }
     assert_eq!(back.topics["/tracks"], "visualization_msgs/msg/MarkerArray");
     std::fs::remove_dir_all(&dir).ok();
+    // Stamps out of order (receive order in a bag) do not stop the tracker.
+    let mut shuffled = imp.scans.clone();
+    shuffled.swap(1, 2);
+    assert_eq!(run_detection(&mut det, &shuffled, &[]).unwrap().len(), shuffled.len());
     let err = AnyDetector::new(DetectorChoice::PublishedPetra, Path::new("/nonexistent"));
     assert!(format!("{:#}", err.err().unwrap()).contains("not found"));
 }
