@@ -8,4 +8,5 @@ pub mod generate;
 pub mod kpi;
 pub mod label;
 pub mod perf;
+pub mod ros;
 pub mod score;

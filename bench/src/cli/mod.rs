@@ -4,5 +4,6 @@ pub mod generate;
 pub mod kpi;
 pub mod perf;
 pub mod render;
+pub mod ros;
 pub mod scan;
 pub mod score;
