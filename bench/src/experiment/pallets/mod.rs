@@ -20,7 +20,8 @@ pub use preset::{Preset, PresetConfig};
 
 use crate::experiment::stage::Stage;
 use anyhow::Context;
-use rand::{RngExt, SeedableRng, rngs::StdRng};
+use rand::seq::SliceRandom;
+use rand::{SeedableRng, rngs::StdRng};
 use scanbench_detectors::nn::derive_seed;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -98,9 +99,7 @@ pub fn run(opts: &Options) -> anyhow::Result<Outcome> {
     let frames: Vec<&data::PalletFrame> = scans.iter().filter_map(|r| r.frames.first()).collect();
     let mut order: Vec<usize> = (0..frames.len()).collect();
     let mut rng = StdRng::seed_from_u64(derive_seed(opts.seed, 0x5B17, 0));
-    for i in (1..order.len()).rev() {
-        order.swap(i, rng.random_range(0..=i));
-    }
+    order.shuffle(&mut rng);
     let n_test = ((frames.len() as f64) * cfg.schedule.test_fraction).round() as usize;
     anyhow::ensure!(
         n_test >= 1 && n_test < frames.len(),

@@ -5,6 +5,7 @@ use super::data::PalletFrame;
 use super::preset::PresetConfig;
 use crate::score::pallets as score;
 use anyhow::Context;
+use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use scanbench_detectors::nn::{
     InMemoryDataset, Loss, Nhwc, OptimizerConfig, Sequential, TrainConfig, Trainer, derive_seed,
@@ -295,9 +296,7 @@ pub fn classifier_kfold(
     let n_scans = frames.len();
     let mut order: Vec<usize> = (0..n_scans).collect();
     let mut rng = StdRng::seed_from_u64(derive_seed(seed, 0xF01D, 0));
-    for i in (1..order.len()).rev() {
-        order.swap(i, rng.random_range(0..=i));
-    }
+    order.shuffle(&mut rng);
     let mut fold_of_scan = vec![0usize; n_scans];
     let c = &cfg.classifier;
     let (mut rows, mut epochs) = (Vec::new(), Vec::new());
