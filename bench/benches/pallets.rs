@@ -2,7 +2,7 @@
 //! the EMARO lab with a Euro pallet 3 m ahead: drawing the 250² image, region proposals, and
 //! the whole detection (proposals → patch network → NMS) with the `ci` preset's narrow network
 //! and the thesis' Table 5.3 network (2.3 M parameters; seeded weights: the cost does not
-//! depend on training).
+//! depend on training), and the classifier stage on one box at both presets' canvases.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -10,8 +10,8 @@ use std::time::Duration;
 use criterion::{BenchmarkId, Criterion};
 use scanbench_detectors::nn::Sequential;
 use scanbench_detectors::pallet::{
-    DetectorConfig, ImageConfig, PalletDetector, ProposalConfig, ScanImage, patch_net_config,
-    propose,
+    DetectorConfig, ImageConfig, PalletClassifier, PalletDetector, ProposalConfig, ScanImage,
+    classifier_config, patch_net_config, propose,
 };
 use scanbench_sim::record::Simulator;
 use scanbench_sim::scenario::recipe::{Overrides, Recipe};
@@ -52,9 +52,21 @@ pub fn group(c: &mut Criterion) {
     };
     for (name, filters, hidden) in [("ci_8x16", 8, 16), ("thesis_40x64", 40, 64)] {
         let net = Sequential::new(patch_net_config(32, filters, hidden), 5).expect("net");
-        let det = PalletDetector { net, config };
+        let det = PalletDetector { net, config, classifier: None };
         g.bench_with_input(BenchmarkId::new("detect_scan", name), &name, |b, _| {
             b.iter(|| det.detect(black_box(&scan)))
+        });
+    }
+    // The classifier stage on one detected box (masking, resampling to the canvas, the net).
+    let image = ScanImage::from_scan(&scan, &img);
+    let boxes: Vec<_> = propose(&scan, &img, &props).into_iter().take(1).collect();
+    for (name, canvas, k, filters) in
+        [("ci_64_k5x8", 64, 5, 8), ("standard_125_k10x25", 125, 10, 25)]
+    {
+        let net = Sequential::new(classifier_config(canvas, k, filters, 5), 6).expect("net");
+        let clf = PalletClassifier { net, canvas, threshold: 0.5 };
+        g.bench_with_input(BenchmarkId::new("classify_box", name), &name, |b, _| {
+            b.iter(|| clf.probabilities(black_box(&image), &boxes).expect("forward"))
         });
     }
     g.finish();

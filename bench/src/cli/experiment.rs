@@ -70,8 +70,9 @@ pub struct PetraBootstrapArgs {
     /// Output folder (default `results/petra_bootstrap/<preset>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Folder with the published PeTra models (default: `../shared/petra_models` beside the
-    /// checkout, if present; the rows are skipped, with a note, when it is missing).
+    /// Folder with the published PeTra models (default: `$SCANBENCH_PETRA_MODELS`, else
+    /// `../shared/petra_models` beside the current directory or the checkout, if present; the
+    /// rows are skipped, with a note, when it is missing).
     #[arg(long)]
     pub petra_models: Option<PathBuf>,
     /// Print the preset's configuration (JSON) and exit.
@@ -107,8 +108,17 @@ pub fn workspace_root() -> PathBuf {
     bench.parent().unwrap_or(bench).to_path_buf()
 }
 
-fn default_models() -> PathBuf {
-    workspace_root().join("../shared/petra_models")
+/// The published PeTra models' folder when `--petra-models` is not given:
+/// `$SCANBENCH_PETRA_MODELS` if set, else the first existing `../shared/petra_models` beside
+/// the current directory or beside the checkout this binary was built from. (Only the run-time
+/// places are reliable: a target folder shared between clones keeps the first clone's path.)
+pub fn default_models() -> PathBuf {
+    if let Some(dir) = std::env::var_os("SCANBENCH_PETRA_MODELS") {
+        return dir.into();
+    }
+    let beside = |root: PathBuf| root.join("../shared/petra_models");
+    let built = beside(workspace_root());
+    std::env::current_dir().map(beside).into_iter().find(|d| d.is_dir()).unwrap_or(built)
 }
 
 fn run_petra_bootstrap(a: PetraBootstrapArgs) -> anyhow::Result<()> {

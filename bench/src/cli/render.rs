@@ -356,15 +356,37 @@ pub struct RecordingFrames {
     pub width_px: u32,
 }
 
+/// A track to draw in one frame: its id and its positions (world frame) over the last frames,
+/// the current one last.
+type TrackTrail = (u64, Vec<Point2>);
+
+/// Frames of trail drawn behind a track.
+const TRAIL_FRAMES: usize = 15;
+
+/// A colour per track id.
+fn track_colour(id: u64) -> RGBColor {
+    const PALETTE: [RGBColor; 6] = [
+        RGBColor(148, 0, 211),
+        RGBColor(0, 139, 139),
+        RGBColor(205, 92, 0),
+        RGBColor(0, 90, 200),
+        RGBColor(200, 0, 120),
+        RGBColor(90, 120, 0),
+    ];
+    PALETTE[(id % PALETTE.len() as u64) as usize]
+}
+
 /// Draws frame `k` of `rec` into an RGB image `width_px` wide: scene (no room names), beams,
 /// hits by label, true legs (filled) and bodies (green rings), `detections` (world frame,
-/// orange crosses), the robot, and a one-line title.
+/// orange crosses), `tracks` (a ring with its id and its trail), the robot, and a one-line
+/// title.
 fn draw_recording_frame(
     rec: &Recording,
     scene: &Scene,
     height_m: f64,
     k: usize,
     detections: &[Point2],
+    tracks: &[TrackTrail],
     width_px: u32,
 ) -> anyhow::Result<RgbImage> {
     let f = &rec.frames[k];
@@ -403,6 +425,22 @@ fn draw_recording_frame(
                 orange.stroke_width(3),
             ))?;
         }
+        for (id, trail) in tracks {
+            let colour = track_colour(*id);
+            let Some(&now) = trail.last() else { continue };
+            area.draw(&PathElement::new(
+                trail.iter().map(|&p| v.px(p)).collect::<Vec<_>>(),
+                colour.mix(0.7).stroke_width(2),
+            ))?;
+            let (x, y) = v.px(now);
+            let r = ((0.3 * s).round() as i32).max(6);
+            area.draw(&Circle::new((x, y), r, colour.stroke_width(2)))?;
+            area.draw(&Text::new(
+                format!("#{id}"),
+                (x + r, y - r),
+                (FONT, 13.0).into_font().color(&colour),
+            ))?;
+        }
         draw_robot(&area, &v, &f.truth.robot_pose_in_world, 0.25, RGBColor(40, 40, 200), true)?;
         let mut title = format!(
             "{}  frame {k}  t = {:.1} s  {} people",
@@ -412,6 +450,9 @@ fn draw_recording_frame(
         );
         if !detections.is_empty() {
             title.push_str(&format!(", {} detected", detections.len()));
+        }
+        if !tracks.is_empty() {
+            title.push_str(&format!(", {} tracks", tracks.len()));
         }
         area.draw(&Text::new(title, (margin, 4), (FONT, 15.0).into_font().color(&BLACK)))?;
         area.present()?;
@@ -451,9 +492,44 @@ pub fn render_recording(dir: &std::path::Path, opts: &RecordingFrames) -> anyhow
             }
         }
     }
+    // Tracks of `scanbench detect` (laser frame), if the folder has them: world positions per
+    // track id and frame.
+    let tracks_path = dir.join("tracks.csv");
+    let mut track_pos: std::collections::BTreeMap<u64, Vec<(usize, Point2)>> = Default::default();
+    if tracks_path.is_file() {
+        for (k, id, x, y) in crate::ros::detect::read_tracks_csv(&tracks_path)? {
+            if let Some(frame) = rec.frames.get(k) {
+                let p = frame.truth.sensor_pose_in_world.transform_point(Point2::new(x, y));
+                track_pos.entry(id).or_default().push((k, p));
+            }
+        }
+    }
+    let tracks_at = |k: usize| -> Vec<TrackTrail> {
+        track_pos
+            .iter()
+            .filter(|(_, pos)| pos.iter().any(|&(f, _)| f == k))
+            .map(|(&id, pos)| {
+                let trail = pos
+                    .iter()
+                    .filter(|&&(f, _)| f <= k && f + TRAIL_FRAMES > k)
+                    .map(|&(_, p)| p)
+                    .collect();
+                (id, trail)
+            })
+            .collect()
+    };
     let mut images = Vec::with_capacity(range.len());
     for k in range.clone() {
-        let img = draw_recording_frame(&rec, &scene, height_m, k, &detections[k], opts.width_px)?;
+        let tracks = tracks_at(k);
+        let img = draw_recording_frame(
+            &rec,
+            &scene,
+            height_m,
+            k,
+            &detections[k],
+            &tracks,
+            opts.width_px,
+        )?;
         if let Some(out_dir) = &opts.out_dir {
             let path = out_dir.join(format!("frame_{k:04}.png"));
             crate::ros::write_atomically(&path, |w| Ok(img.write_to(w, ImageFormat::Png)?))?;
@@ -530,6 +606,24 @@ mod tests {
         assert!(!dir.join("frames/frame_0000.png").exists());
         let gif = std::fs::read(dir.join("anim.gif")).unwrap();
         assert!(gif.starts_with(b"GIF89a"));
+        // A tracks.csv is drawn too: frame 1 (the track's) changes, frame 2 (none) does not.
+        std::fs::write(
+            rec_dir.join("tracks.csv"),
+            "frame,time_s,id,x_m,y_m,vx_mps,vy_mps\n1,0.1,7,1.5,0.3,0.0,0.0\n",
+        )
+        .unwrap();
+        let before = [1, 2].map(|k| image::open(dir.join(format!("frames/frame_{k:04}.png"))));
+        render_recording(&rec_dir, &opts).unwrap();
+        let after = [1, 2].map(|k| image::open(dir.join(format!("frames/frame_{k:04}.png"))));
+        let [b1, b2] = before.map(|i| i.unwrap().into_rgb8());
+        let [a1, a2] = after.map(|i| i.unwrap().into_rgb8());
+        assert_ne!(a1, b1, "the track is drawn in its frame");
+        assert_eq!(a2, b2, "and only there");
+        std::fs::write(rec_dir.join("tracks.csv"), "frame,time_s,id,x_m,y_m\n1,0.1,x,1,2\n")
+            .unwrap();
+        let err = render_recording(&rec_dir, &opts).unwrap_err();
+        assert!(format!("{err:#}").contains("tracks.csv:2: bad row"), "{err:#}");
+        std::fs::remove_file(rec_dir.join("tracks.csv")).unwrap();
         let too_far = RecordingFrames { frames: Some(10..12), ..opts };
         let err = render_recording(&rec_dir, &too_far).unwrap_err();
         assert!(err.to_string().contains("beyond the recording's 3 frames"), "{err}");

@@ -67,8 +67,8 @@ pub struct DetectArgs {
     /// Detector: the geometric leg detector, or PeTra with the published bootstrapping model.
     #[arg(long, value_enum, default_value_t = DetectorChoice::Baseline)]
     pub detector: DetectorChoice,
-    /// Folder with the published PeTra models (default: `../shared/petra_models` beside the
-    /// checkout).
+    /// Folder with the published PeTra models (default: `$SCANBENCH_PETRA_MODELS`, else
+    /// `../shared/petra_models` beside the current directory or the checkout).
     #[arg(long)]
     pub petra_models: Option<PathBuf>,
     /// Output folder for `detections.csv` and `tracks.csv`.
@@ -83,10 +83,7 @@ pub struct DetectArgs {
 pub fn run_detect(args: DetectArgs) -> anyhow::Result<()> {
     let imported = import_file(&args.bag, &args.topic, &args.odom_topic)?;
     anyhow::ensure!(!imported.scans.is_empty(), "no scans on {}", args.topic);
-    let models = args
-        .petra_models
-        .clone()
-        .unwrap_or_else(|| super::experiment::workspace_root().join("../shared/petra_models"));
+    let models = args.petra_models.clone().unwrap_or_else(super::experiment::default_models);
     let mut detector = AnyDetector::new(args.detector, &models)?;
     let frames = run_detection(&mut detector, &imported.scans, &imported.scan_log_ns)?;
     std::fs::create_dir_all(&args.out)

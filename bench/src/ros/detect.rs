@@ -128,16 +128,34 @@ pub fn write_csv(frames: &[DetectedFrame], dir: &Path) -> anyhow::Result<()> {
 /// Reads `detections.csv` as written by [`write_csv`]: per frame index, the `(x, y)` in the
 /// laser frame.
 pub fn read_detections_csv(path: &Path) -> anyhow::Result<Vec<(usize, f64, f64)>> {
+    read_rows(path, |f| {
+        Some((f.first()?.parse().ok()?, f.get(3)?.parse().ok()?, f.get(4)?.parse().ok()?))
+    })
+}
+
+/// Reads `tracks.csv` as written by [`write_csv`]: `(frame, track id, x, y)`, laser frame.
+pub fn read_tracks_csv(path: &Path) -> anyhow::Result<Vec<(usize, u64, f64, f64)>> {
+    read_rows(path, |f| {
+        Some((
+            f.first()?.parse().ok()?,
+            f.get(2)?.parse().ok()?,
+            f.get(3)?.parse().ok()?,
+            f.get(4)?.parse().ok()?,
+        ))
+    })
+}
+
+/// The rows after the header of a comma-separated file, each parsed by `parse`; a row it
+/// rejects is an error naming the file and line.
+fn read_rows<T>(path: &Path, parse: impl Fn(&[&str]) -> Option<T>) -> anyhow::Result<Vec<T>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        let parse = || -> Option<(usize, f64, f64)> {
-            Some((f.first()?.parse().ok()?, f.get(3)?.parse().ok()?, f.get(4)?.parse().ok()?))
-        };
+        let fields: Vec<&str> = line.split(',').collect();
         out.push(
-            parse().with_context(|| format!("{}:{}: bad row `{line}`", path.display(), i + 1))?,
+            parse(&fields)
+                .with_context(|| format!("{}:{}: bad row `{line}`", path.display(), i + 1))?,
         );
     }
     Ok(out)

@@ -4,7 +4,7 @@
 use super::boxes::{PxBox, ScoredBox, nms};
 use super::image::{ImageConfig, ScanImage};
 use super::proposals::{ProposalConfig, propose};
-use crate::nn::{LayerSpec, Nhwc, Sequential, SequentialConfig};
+use crate::nn::{LayerSpec, Nhwc, NnError, Sequential, SequentialConfig};
 use scanbench_types::LaserScan;
 use serde::{Deserialize, Serialize};
 
@@ -58,6 +58,38 @@ pub fn crop_batch(image: &ScanImage, boxes: &[PxBox], patch: usize) -> Nhwc {
     out
 }
 
+/// The classifier's input for one box: the scan image masked to the box and resampled to the
+/// whole `canvas × canvas × 3` (the thesis pastes each detected box, alone, on a canvas of the
+/// image's size), written to `dst`.
+pub fn classifier_input(image: &ScanImage, b: &PxBox, canvas: usize, dst: &mut [f32]) {
+    let full = PxBox::new(0.0, 0.0, image.size as f64, image.size as f64);
+    image.masked_to(b).crop_into(&full, canvas, 3, dst);
+}
+
+/// The box classifier (thesis Table 5.4), the second stage: it keeps a detected box when it
+/// calls it a pallet with at least `threshold` probability.
+#[derive(Debug, Clone)]
+pub struct PalletClassifier {
+    /// The trained classifier network (`canvas × canvas × 3` → 2).
+    pub net: Sequential,
+    /// Canvas side, pixels.
+    pub canvas: usize,
+    /// Pallet probability a box needs to be kept.
+    pub threshold: f64,
+}
+
+impl PalletClassifier {
+    /// The pallet probability of each box of `image`.
+    pub fn probabilities(&self, image: &ScanImage, boxes: &[PxBox]) -> Result<Vec<f64>, NnError> {
+        let len = self.canvas * self.canvas * 3;
+        let mut batch = Nhwc::zeros(boxes.len(), self.canvas, self.canvas, 3);
+        for (b, dst) in boxes.iter().zip(batch.data.chunks_exact_mut(len)) {
+            classifier_input(image, b, self.canvas, dst);
+        }
+        Ok(softmax_p1(&self.net.try_forward(&batch)?))
+    }
+}
+
 /// Detector settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -74,13 +106,15 @@ pub struct DetectorConfig {
     pub nms_overlap: f64,
 }
 
-/// Proposals → patch network → threshold → NMS.
+/// Proposals → patch network → threshold → NMS → (optionally) the box classifier.
 #[derive(Debug, Clone)]
 pub struct PalletDetector {
     /// The trained patch network.
     pub net: Sequential,
     /// Settings.
     pub config: DetectorConfig,
+    /// The second stage; `None`: every box NMS keeps is a detection.
+    pub classifier: Option<PalletClassifier>,
 }
 
 impl PalletDetector {
@@ -104,7 +138,14 @@ impl PalletDetector {
             .filter(|(_, s)| *s >= self.config.score_threshold)
             .map(|(&bbox, score)| ScoredBox { bbox, score })
             .collect();
-        nms(&scored, self.config.nms_overlap)
+        let kept = nms(&scored, self.config.nms_overlap);
+        let Some(clf) = &self.classifier else { return kept };
+        if kept.is_empty() {
+            return kept;
+        }
+        let boxes: Vec<PxBox> = kept.iter().map(|d| d.bbox).collect();
+        let Ok(probs) = clf.probabilities(image, &boxes) else { return Vec::new() };
+        kept.into_iter().zip(probs).filter(|(_, p)| *p >= clf.threshold).map(|(d, _)| d).collect()
     }
 }
 
@@ -112,6 +153,71 @@ impl PalletDetector {
 mod tests {
     use super::*;
     use crate::nn::Trainable;
+
+    /// A 761-beam S3000-like scan of three short wall pieces 2 m ahead: several proposals.
+    fn wall_scan() -> LaserScan {
+        let n = 761;
+        let inc = (190f32).to_radians() / (n - 1) as f32;
+        let ranges = (0..n)
+            .map(|i| {
+                let a = -95f32.to_radians() + inc * i as f32;
+                let r = 2.0 / a.cos();
+                let piece = [340..360, 375..390, 420..440].iter().any(|p| p.contains(&i));
+                if piece { r } else { f32::INFINITY }
+            })
+            .collect();
+        LaserScan {
+            stamp_s: 0.0,
+            frame_id: "laser".into(),
+            angle_min: -95f32.to_radians(),
+            angle_max: 95f32.to_radians(),
+            angle_increment: inc,
+            time_increment: 0.0,
+            scan_time: 0.04,
+            range_min: 0.1,
+            range_max: 49.0,
+            ranges,
+            intensities: vec![],
+        }
+    }
+
+    #[test]
+    fn the_classifier_stage_keeps_the_boxes_it_calls_pallets() {
+        let config = DetectorConfig {
+            image: ImageConfig::thesis(),
+            proposals: ProposalConfig::default(),
+            patch: 16,
+            score_threshold: 0.0,
+            nms_overlap: 0.3,
+        };
+        let net = Sequential::new(patch_net_config(16, 2, 4), 1).unwrap();
+        let alone = PalletDetector { net, config, classifier: None };
+        let scan = wall_scan();
+        let boxes = alone.detect(&scan);
+        assert!(!boxes.is_empty(), "the wall gives proposals");
+        let clf = |threshold| PalletClassifier {
+            net: Sequential::new(classifier_config(32, 5, 2, 5), 2).unwrap(),
+            canvas: 32,
+            threshold,
+        };
+        let image = ScanImage::from_scan(&scan, &config.image);
+        let bxs: Vec<PxBox> = boxes.iter().map(|d| d.bbox).collect();
+        let probs = clf(0.5).probabilities(&image, &bxs).unwrap();
+        assert_eq!(probs.len(), boxes.len());
+        assert!(probs.iter().all(|p| (0.0..=1.0).contains(p)));
+        // The gate at each box's own probability: exactly the boxes at or above it remain.
+        let mut sorted = probs.clone();
+        sorted.sort_by(f64::total_cmp);
+        let mid = sorted[sorted.len() / 2];
+        let gated = PalletDetector { classifier: Some(clf(mid)), ..alone.clone() }.detect(&scan);
+        let expect: Vec<ScoredBox> =
+            boxes.iter().zip(&probs).filter(|(_, p)| **p >= mid).map(|(d, _)| *d).collect();
+        assert_eq!(gated, expect);
+        let none = PalletDetector { classifier: Some(clf(1.1)), ..alone.clone() }.detect(&scan);
+        assert!(none.is_empty());
+        let all = PalletDetector { classifier: Some(clf(0.0)), ..alone }.detect(&scan);
+        assert_eq!(all, boxes);
+    }
 
     #[test]
     fn thesis_networks_have_the_tables_shapes() {

@@ -12,7 +12,8 @@ mod tracker;
 
 pub use boxes::{PxBox, ScoredBox, nms};
 pub use detector::{
-    DetectorConfig, PalletDetector, classifier_config, crop_batch, patch_net_config, softmax_p1,
+    DetectorConfig, PalletClassifier, PalletDetector, classifier_config, classifier_input,
+    crop_batch, patch_net_config, softmax_p1,
 };
 pub use image::{ImageConfig, ScanImage, rotate_px};
 pub use pose::{PALLET_LONG_M, PALLET_SHORT_M, PalletPose, estimate_pose};

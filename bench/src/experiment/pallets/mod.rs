@@ -23,6 +23,7 @@ use anyhow::Context;
 use rand::seq::SliceRandom;
 use rand::{SeedableRng, rngs::StdRng};
 use scanbench_detectors::nn::derive_seed;
+use scanbench_detectors::pallet::PalletDetector;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -46,6 +47,10 @@ pub struct Headline {
     pub detector_ap50: Option<f64>,
     /// Detector AP at IoU 0.3.
     pub detector_ap30: Option<f64>,
+    /// AP at IoU 0.5 of detector + classifier (the pipeline the tracker is fed from).
+    pub pipeline_ap50: Option<f64>,
+    /// AP at IoU 0.3 of detector + classifier.
+    pub pipeline_ap30: Option<f64>,
     /// Classifier accuracy of the first k (pooled over its folds).
     pub kfold_accuracy: Option<f64>,
     /// Share of the tracking paths' pallets that were confirmed.
@@ -124,6 +129,14 @@ pub fn run(opts: &Options) -> anyhow::Result<Outcome> {
     let (folds, clf_epochs) = train::classifier_kfold(&frames, cfg, opts.seed, opts.progress)?;
     epochs.extend(clf_epochs);
 
+    stage.say("training the classifier stage on the detector's training scans");
+    let (classifier, stage_epochs) =
+        train::train_classifier(&train, cfg, opts.seed, opts.progress)?;
+    epochs.extend(stage_epochs);
+    let pipeline = PalletDetector { classifier: Some(classifier), ..detector.clone() };
+    let train::DetectorScores { ap50: pipeline_ap50, ap30: pipeline_ap30, .. } =
+        train::detector_ap(&pipeline, &test)?;
+
     stage.say("simulating pallet_tracks and tracking");
     let bar = stage.bar("pallet_tracks");
     let paths = data::simulate(
@@ -136,7 +149,8 @@ pub fn run(opts: &Options) -> anyhow::Result<Outcome> {
         &bar,
     )?;
     bar.finish_and_clear();
-    let tracking = tracking::run_tracking(&detector, &paths, cfg.tracker);
+    let detector_only = tracking::run_tracking(&detector, &paths, cfg.tracker);
+    let tracking = tracking::run_tracking(&pipeline, &paths, cfg.tracker);
 
     let first_k = cfg.classifier.folds.first().copied();
     let kfold_accuracy = first_k.and_then(|k| {
@@ -149,6 +163,8 @@ pub fn run(opts: &Options) -> anyhow::Result<Outcome> {
     let headline = Headline {
         detector_ap50: ap50,
         detector_ap30: ap30,
+        pipeline_ap50,
+        pipeline_ap30,
         kfold_accuracy,
         confirmed_share: confirmed.len() as f64 / n_pallets.max(1) as f64,
         mean_confirm_frame: mean(confirmed.iter().map(|&f| f as f64)),
@@ -168,6 +184,7 @@ pub fn run(opts: &Options) -> anyhow::Result<Outcome> {
         epochs: &epochs,
         folds: &folds,
         tracking: &tracking,
+        detector_only: &detector_only,
         headline: &headline,
         wall_s,
     })?;

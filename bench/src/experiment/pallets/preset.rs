@@ -64,6 +64,8 @@ pub struct ClassifierSpec {
     pub learning_rate: f64,
     /// The k of each cross-validation.
     pub folds: Vec<usize>,
+    /// In the pipeline, the pallet probability the classifier needs to keep a detected box.
+    pub threshold: f64,
 }
 
 /// Training schedule of the detector.
@@ -136,6 +138,7 @@ impl PresetConfig {
                     batch_size: 50,
                     learning_rate: 0.03,
                     folds: vec![5],
+                    threshold: 0.5,
                 },
                 schedule,
                 tracker: TrackerConfig::default(),
@@ -155,6 +158,7 @@ impl PresetConfig {
                     batch_size: 50,
                     learning_rate: 0.03,
                     folds: vec![5, 10],
+                    threshold: 0.5,
                 },
                 schedule: Schedule { detector_epochs: 8, ..schedule },
                 tracker: TrackerConfig::default(),

@@ -32,8 +32,10 @@ pub struct Inputs<'a> {
     pub epochs: &'a [EpochRow],
     /// k-fold results.
     pub folds: &'a [FoldRow],
-    /// Tracking results.
+    /// Tracking results of the pipeline (detector + classifier).
     pub tracking: &'a TrackingOutcome,
+    /// Tracking results with the detector alone feeding the tracker.
+    pub detector_only: &'a TrackingOutcome,
     /// Headline numbers.
     pub headline: &'a Headline,
     /// Wall time, seconds.
@@ -149,6 +151,12 @@ fn markdown(i: &Inputs, plots: &[String]) -> String {
     let _ = writeln!(s, "| KPI | value | thesis |\n| --- | ---: | ---: |");
     let _ = writeln!(s, "| detector AP@0.5 (held-out scans) | {} | — |", opt(h.detector_ap50, 3));
     let _ = writeln!(s, "| detector AP@0.3 | {} | — |", opt(h.detector_ap30, 3));
+    let _ = writeln!(
+        s,
+        "| detector + classifier AP@0.5 / AP@0.3 | {} / {} | — |",
+        opt(h.pipeline_ap50, 3),
+        opt(h.pipeline_ap30, 3)
+    );
     let _ = writeln!(
         s,
         "| classifier k-fold accuracy (k = {}) | {} | 99.58 % |",
@@ -289,6 +297,35 @@ fn markdown(i: &Inputs, plots: &[String]) -> String {
         c.tracker.show_age,
         super::tracking::FOLLOW_IOU
     );
+    let _ = writeln!(
+        s,
+        "The tracker is fed by the pipeline of the thesis' `detectPallets`: the detector's boxes \
+         after NMS, kept when the classifier stage (the Table 5.4 network trained on the \
+         detector's {} training scans, the held-out scans unseen) gives them a pallet \
+         probability ≥ {}. The same paths with the detector alone feeding the tracker:\n",
+        i.n_train, c.classifier.threshold
+    );
+    let _ = writeln!(
+        s,
+        "| tracker fed by | pallets confirmed | mean frame | false tracks | false shown | pos. err. end | yaw err. end |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |"
+    );
+    for (name, t) in [("detector + classifier", i.tracking), ("detector alone", i.detector_only)] {
+        let confirmed: Vec<f64> =
+            t.pallets.iter().filter_map(|p| p.confirmed_frame).map(|f| f as f64).collect();
+        let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+        let _ = writeln!(
+            s,
+            "| {name} | {} of {} | {} | {} | {} | {} cm | {}° |",
+            confirmed.len(),
+            t.pallets.len(),
+            opt(mean(confirmed.clone()), 1),
+            t.paths.iter().map(|p| p.false_tracks).sum::<usize>(),
+            t.paths.iter().map(|p| p.false_tracks_shown).sum::<usize>(),
+            opt(mean(t.pallets.iter().filter_map(|p| p.pos_err_end_cm).collect()), 1),
+            opt(mean(t.pallets.iter().filter_map(|p| p.yaw_err_end_deg).collect()), 1),
+        );
+    }
+    let _ = writeln!(s, "\nPer path and per pallet, detector + classifier:\n");
     let _ = writeln!(
         s,
         "| path | frames | pallets | confirmed | tracks created | false tracks | false deleted | false shown |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"

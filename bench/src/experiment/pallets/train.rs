@@ -11,8 +11,8 @@ use scanbench_detectors::nn::{
     InMemoryDataset, Loss, Nhwc, OptimizerConfig, Sequential, TrainConfig, Trainer, derive_seed,
 };
 use scanbench_detectors::pallet::{
-    PalletDetector, PxBox, ScanImage, ScoredBox, classifier_config, crop_batch, patch_net_config,
-    propose, softmax_p1,
+    PalletClassifier, PalletDetector, PxBox, ScanImage, ScoredBox, classifier_config,
+    classifier_input, crop_batch, patch_net_config, propose, softmax_p1,
 };
 use serde::Serialize;
 
@@ -184,7 +184,7 @@ pub fn train_detector(
         learning_rate: s.detector_lr,
     };
     let (net, rows) = train_net("detector", net, &data, sgd, seed, progress)?;
-    Ok((PalletDetector { net, config: cfg.detector }, counts, rows))
+    Ok((PalletDetector { net, config: cfg.detector, classifier: None }, counts, rows))
 }
 
 fn pixel_box(b: &PxBox) -> score::PixelBox {
@@ -250,7 +250,6 @@ pub fn classifier_samples(
     let img_cfg = cfg.detector.image;
     let mut rng = StdRng::seed_from_u64(derive_seed(seed, 0xC1A5, 0));
     let (mut inputs, mut targets, mut scan_of) = (Vec::new(), Vec::new(), Vec::new());
-    let full = PxBox::new(0.0, 0.0, img_cfg.size_px as f64, img_cfg.size_px as f64);
     for (si, f) in frames.iter().enumerate() {
         let image = ScanImage::from_scan(&f.scan, &img_cfg);
         let truth = f.truth_boxes();
@@ -262,9 +261,8 @@ pub fn classifier_samples(
             chosen.push((background[rng.random_range(0..background.len())], false));
         }
         for (b, pallet) in chosen {
-            let masked = image.masked_to(&b);
             let mut buf = vec![0.0f32; c * c * 3];
-            masked.crop_into(&full, c, 3, &mut buf);
+            classifier_input(&image, &b, c, &mut buf);
             inputs.extend(buf);
             targets.extend(if pallet { [0.0, 1.0] } else { [1.0, 0.0] });
             scan_of.push(si);
@@ -281,6 +279,28 @@ fn subset(x: &Nhwc, idx: &[usize]) -> Nhwc {
         data.extend_from_slice(&x.data[i * len..][..len]);
     }
     Nhwc::from_vec(idx.len(), x.h, x.w, x.c, data)
+}
+
+/// The classifier stage of the pipeline, trained on the k-fold's kind of samples from the
+/// detector's training scans (the held-out scans stay unseen by both stages). Adding the
+/// detector's own boxes on those scans as samples, as the thesis trains it, was tried on seeds
+/// 0-2 of the `ci` preset and did not help (later confirmations, as many false tracks).
+pub fn train_classifier(
+    frames: &[&PalletFrame],
+    cfg: &PresetConfig,
+    seed: u64,
+    progress: bool,
+) -> anyhow::Result<(PalletClassifier, Vec<EpochRow>)> {
+    let (x, y, _) = classifier_samples(frames, cfg, seed);
+    let data = InMemoryDataset::new(x, y)?;
+    let c = &cfg.classifier;
+    let net = Sequential::new(
+        classifier_config(c.canvas, c.kernel, c.filters, c.pool),
+        derive_seed(seed, 0xC1A5, 1),
+    )?;
+    let sgd = Sgd { epochs: c.epochs, batch_size: c.batch_size, learning_rate: c.learning_rate };
+    let (net, rows) = train_net("classifier stage", net, &data, sgd, seed, progress)?;
+    Ok((PalletClassifier { net, canvas: c.canvas, threshold: c.threshold }, rows))
 }
 
 /// k-fold cross-validation of the classifier for each k of the preset. Folds are drawn over
