@@ -131,7 +131,7 @@ pub fn markdown(results: &[BenchResult], previous: &BTreeMap<String, f64>, heade
             );
         }
         let thr =
-            r.elements.map_or("—".into(), |e| format!("{:.3} M/s", e as f64 / r.median_ns * 1e3));
+            r.elements.map_or("—".into(), |e| per_second(e as f64 / r.median_ns * 1e9));
         let ratio =
             previous.get(&r.id).map_or("new".into(), |p| format!("{:.2}×", r.median_ns / p));
         let _ = writeln!(
@@ -163,9 +163,28 @@ pub fn write(criterion_dir: &Path, out: &Path, header: &str) -> anyhow::Result<u
     Ok(results.len())
 }
 
+/// Elements per second with a unit that keeps three significant digits or so (`85.3 /s`,
+/// `12.4 k/s`, `500.0 M/s`): images per second and beams per second share the column.
+fn per_second(rate: f64) -> String {
+    match rate {
+        r if r >= 1e9 => format!("{:.1} G/s", r / 1e9),
+        r if r >= 1e6 => format!("{:.1} M/s", r / 1e6),
+        r if r >= 1e3 => format!("{:.1} k/s", r / 1e3),
+        r => format!("{r:.1} /s"),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rates_keep_their_digits() {
+        assert_eq!(per_second(85.26), "85.3 /s");
+        assert_eq!(per_second(12_400.0), "12.4 k/s");
+        assert_eq!(per_second(5e8), "500.0 M/s");
+        assert_eq!(per_second(2.5e9), "2.5 G/s");
+    }
 
     #[test]
     fn reads_criterion_layout_and_reports_ratios() {
@@ -183,7 +202,7 @@ mod tests {
         assert_eq!(results.len(), 1);
         assert_eq!(results[0].p95_ns, Some(4500.0));
         let md = markdown(&results, &BTreeMap::from([("g/f/1".to_string(), 1000.0)]), "h");
-        assert!(md.contains("| `g/f/1` | 2.00 µs | 4.50 µs | 500.000 M/s | 2.00× |"), "{md}");
+        assert!(md.contains("| `g/f/1` | 2.00 µs | 4.50 µs | 500.0 M/s | 2.00× |"), "{md}");
         let err = collect(&dir.join("missing")).unwrap_err().to_string();
         assert!(err.contains("cargo bench"), "{err}");
         let _ = std::fs::remove_dir_all(&dir);
