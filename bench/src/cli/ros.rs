@@ -12,6 +12,7 @@ use crate::ros::detect::{AnyDetector, DetectorChoice, run_detection, write_csv};
 use crate::ros::import::import_file;
 use crate::ros::mcap::{export_recording, write_detections_mcap};
 use anyhow::Context as _;
+use scanbench_types::Pose2;
 use std::path::PathBuf;
 
 /// Arguments of `scanbench export-mcap`.
@@ -61,9 +62,14 @@ pub struct DetectArgs {
     /// LaserScan topic.
     #[arg(long, default_value = "/scan")]
     pub topic: String,
-    /// Odometry topic (read when present; reported, not used by the laser-frame tracker).
+    /// Odometry topic. When the file has it, the tracker runs in `odom` (tracks of a driving
+    /// robot stay put); without it, in the laser frame.
     #[arg(long, default_value = "/odom")]
     pub odom_topic: String,
+    /// The laser's mounting on `base_link`, `x,y,yaw` (metres, radians), for tracking in
+    /// `odom` (the file's `/tf` is not read).
+    #[arg(long, value_parser = parse_pose, default_value = "0,0,0", allow_hyphen_values = true)]
+    pub laser_in_base: Pose2,
     /// Detector: the geometric leg detector, or PeTra with the published bootstrapping model.
     #[arg(long, value_enum, default_value_t = DetectorChoice::Baseline)]
     pub detector: DetectorChoice,
@@ -79,13 +85,33 @@ pub struct DetectArgs {
     pub mcap: Option<PathBuf>,
 }
 
+/// Parses `x,y,yaw` (metres, radians) into a pose.
+pub fn parse_pose(s: &str) -> Result<Pose2, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|f| f.trim().parse::<f64>().map_err(|e| format!("`{f}`: {e}")))
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [x, y, yaw] if v.iter().all(|f| f.is_finite()) => Ok(Pose2::new(x, y, yaw)),
+        _ => Err(format!("expected x,y,yaw (three finite numbers), got `{s}`")),
+    }
+}
+
 /// Runs `scanbench detect`.
 pub fn run_detect(args: DetectArgs) -> anyhow::Result<()> {
     let imported = import_file(&args.bag, &args.topic, &args.odom_topic)?;
     anyhow::ensure!(!imported.scans.is_empty(), "no scans on {}", args.topic);
     let models = args.petra_models.clone().unwrap_or_else(super::experiment::default_models);
     let mut detector = AnyDetector::new(args.detector, &models)?;
-    let frames = run_detection(&mut detector, &imported.scans, &imported.scan_log_ns)?;
+    let mut odometry = imported.odometry.clone();
+    odometry.sort_by(|a, b| a.stamp_s.total_cmp(&b.stamp_s));
+    let frames = run_detection(
+        &mut detector,
+        &imported.scans,
+        &imported.scan_log_ns,
+        &odometry,
+        args.laser_in_base,
+    )?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     write_csv(&frames, &args.out)?;

@@ -130,8 +130,7 @@ pub fn markdown(results: &[BenchResult], previous: &BTreeMap<String, f64>, heade
                 "\n## `{group}`\n\n| benchmark | median | p95 | throughput | ÷ previous |\n| --- | ---: | ---: | ---: | ---: |"
             );
         }
-        let thr =
-            r.elements.map_or("—".into(), |e| per_second(e as f64 / r.median_ns * 1e9));
+        let thr = r.elements.map_or("—".into(), |e| per_second(e as f64 / r.median_ns * 1e9));
         let ratio =
             previous.get(&r.id).map_or("new".into(), |p| format!("{:.2}×", r.median_ns / p));
         let _ = writeln!(

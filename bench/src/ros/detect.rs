@@ -9,7 +9,7 @@ use scanbench_detectors::nn::{UNet, UNetConfig};
 use scanbench_detectors::petra::{
     BaselineConfig, GeometricLegDetector, PetraConfig, PetraDetector, Tracker, TrackerConfig,
 };
-use scanbench_types::{LaserScan, Pose2};
+use scanbench_types::{LaserScan, Odometry, Point2, Pose2, Track};
 use std::io::Write as _;
 use std::path::Path;
 
@@ -57,49 +57,96 @@ impl AnyDetector {
         })
     }
 
-    /// The people of one scan, laser frame: `(people, unpaired legs)`.
+    /// The people of one scan in the frame `laser_in_odom` maps the laser into (identity: the
+    /// laser frame): `(people, unpaired legs)`.
     fn detect(
         &mut self,
         scan: &LaserScan,
+        laser_in_odom: Pose2,
     ) -> anyhow::Result<(Vec<scanbench_types::Detection>, Vec<scanbench_types::Detection>)> {
-        let view = RobotView { scan: scan.clone(), laser_in_odom: Pose2::default() };
+        let view = RobotView { scan: scan.clone(), laser_in_odom };
         let det = match self {
             AnyDetector::Baseline(d) => PeopleDetector::detect(d, &view)?,
             AnyDetector::Cnn(d) => d.detect(&view)?,
         };
-        Ok((det.frame.person_detections(), det.frame.unpaired_leg_detections()))
+        let frame = det.frame.transformed(&laser_in_odom);
+        Ok((frame.person_detections(), frame.unpaired_leg_detections()))
     }
 }
 
-/// Runs `detector` and a fresh PeTra tracker (laser frame) over `scans`. A header stamp that
-/// goes backwards (real bags are in receive order) is held at the previous one for the tracker.
+/// Where the laser was in `odom` at `stamp_s`: the odometry message nearest in time (ties: the
+/// earlier) composed with the laser's mounting on `base_link`; `None` without odometry.
+pub fn laser_in_odom_at(
+    odometry: &[Odometry],
+    stamp_s: f64,
+    laser_in_base: Pose2,
+) -> Option<Pose2> {
+    let i = odometry.partition_point(|o| o.stamp_s < stamp_s);
+    let best = [i.checked_sub(1), (i < odometry.len()).then_some(i)].into_iter().flatten().min_by(
+        |&a, &b| {
+            let d = |k: usize| (odometry[k].stamp_s - stamp_s).abs();
+            d(a).total_cmp(&d(b))
+        },
+    )?;
+    Some(odometry[best].pose.compose(&laser_in_base))
+}
+
+/// Runs `detector` and a fresh PeTra tracker over `scans`. With `odometry` (sorted by stamp)
+/// the tracker runs in `odom`, so tracks of a driving robot stay put in the world; without, in
+/// the laser frame. Detections and tracks come out in the laser frame of their scan either way
+/// (tracks also in `odom`, [`DetectedFrame::tracks_odom`]). A header stamp that goes backwards
+/// (real bags are in receive order) is held at the previous one for the tracker.
 pub fn run_detection(
     detector: &mut AnyDetector,
     scans: &[LaserScan],
     log_ns: &[u64],
+    odometry: &[Odometry],
+    laser_in_base: Pose2,
 ) -> anyhow::Result<Vec<DetectedFrame>> {
+    anyhow::ensure!(
+        odometry.windows(2).all(|w| w[0].stamp_s <= w[1].stamp_s),
+        "odometry stamps are not in order"
+    );
     let mut tracker = Tracker::new(TrackerConfig::default())?;
     let mut out = Vec::with_capacity(scans.len());
     let mut last_s = f64::NEG_INFINITY;
     for (k, scan) in scans.iter().enumerate() {
-        let (people, legs) = detector.detect(scan).with_context(|| format!("scan {k}"))?;
+        let pose = laser_in_odom_at(odometry, scan.stamp_s, laser_in_base).unwrap_or_default();
+        let (people, legs) = detector.detect(scan, pose).with_context(|| format!("scan {k}"))?;
         last_s = scan.stamp_s.max(last_s);
-        let tracks = tracker
+        let tracks_odom = tracker
             .update(last_s, &people, &legs)
             .with_context(|| format!("tracking scan {k} (stamp {} s)", scan.stamp_s))?;
+        let to_laser = |x: f64, y: f64| pose.inverse_transform_point(Point2::new(x, y));
+        let detections = people
+            .iter()
+            .map(|d| {
+                let p = to_laser(d.x_m, d.y_m);
+                scanbench_types::Detection { x_m: p.x, y_m: p.y, ..*d }
+            })
+            .collect();
+        let tracks = tracks_odom
+            .iter()
+            .map(|t| {
+                let p = to_laser(t.x_m, t.y_m);
+                let v = Point2::new(t.vx_mps, t.vy_mps).rotated(-pose.yaw_rad);
+                Track { x_m: p.x, y_m: p.y, vx_mps: v.x, vy_mps: v.y, ..*t }
+            })
+            .collect();
         out.push(DetectedFrame {
             scan: scan.clone(),
             log_ns: log_ns.get(k).copied().unwrap_or(0),
-            detections: people,
+            detections,
             tracks,
+            tracks_odom,
         });
     }
     Ok(out)
 }
 
 /// Writes `dir/detections.csv` (`frame,time_s,id,x_m,y_m,score`, `id` the index in the frame)
-/// and `dir/tracks.csv` (`frame,time_s,id,x_m,y_m,vx_mps,vy_mps`), laser frame, each
-/// atomically.
+/// and `dir/tracks.csv` (`frame,time_s,id,x_m,y_m,vx_mps,vy_mps` in the laser frame, then
+/// `x_odom_m,y_odom_m` where the tracker ran), each atomically.
 pub fn write_csv(frames: &[DetectedFrame], dir: &Path) -> anyhow::Result<()> {
     write_atomically(&dir.join("detections.csv"), |w| {
         writeln!(w, "frame,time_s,id,x_m,y_m,score")?;
@@ -111,13 +158,13 @@ pub fn write_csv(frames: &[DetectedFrame], dir: &Path) -> anyhow::Result<()> {
         Ok(())
     })?;
     write_atomically(&dir.join("tracks.csv"), |w| {
-        writeln!(w, "frame,time_s,id,x_m,y_m,vx_mps,vy_mps")?;
+        writeln!(w, "frame,time_s,id,x_m,y_m,vx_mps,vy_mps,x_odom_m,y_odom_m")?;
         for (k, f) in frames.iter().enumerate() {
-            for t in &f.tracks {
+            for (t, o) in f.tracks.iter().zip(&f.tracks_odom) {
                 writeln!(
                     w,
-                    "{k},{},{},{},{},{},{}",
-                    f.scan.stamp_s, t.id, t.x_m, t.y_m, t.vx_mps, t.vy_mps
+                    "{k},{},{},{},{},{},{},{},{}",
+                    f.scan.stamp_s, t.id, t.x_m, t.y_m, t.vx_mps, t.vy_mps, o.x_m, o.y_m
                 )?;
             }
         }

@@ -223,6 +223,9 @@ pub struct DetectedFrame {
     pub detections: Vec<Detection>,
     /// Tracks updated in this frame, laser frame.
     pub tracks: Vec<Track>,
+    /// The same tracks in the frame the tracker ran in (`odom` when odometry was given, else
+    /// the laser frame).
+    pub tracks_odom: Vec<Track>,
 }
 
 /// Writes scans with detections and tracks as MarkerArrays (`/scan`, `/detections`, `/tracks`).

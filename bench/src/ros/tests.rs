@@ -325,14 +325,19 @@ fn detection_on_an_imported_recording_writes_csv_and_mcap() {
     let (_, mcap) = fixture();
     let imp = import_bytes(mcap, "/scan", "/odom").unwrap();
     let mut det = AnyDetector::new(DetectorChoice::Baseline, Path::new("/nonexistent")).unwrap();
-    let frames = run_detection(&mut det, &imp.scans, &imp.scan_log_ns).unwrap();
+    let frames =
+        run_detection(&mut det, &imp.scans, &imp.scan_log_ns, &imp.odometry, Pose2::IDENTITY)
+            .unwrap();
     assert_eq!(frames.len(), imp.scans.len());
     let dir = temp_dir("detect");
     write_csv(&frames, &dir).unwrap();
     let d = lines(&dir.join("detections.csv"));
     assert_eq!(d[0], "frame,time_s,id,x_m,y_m,score");
     assert_eq!(d.len() - 1, frames.iter().map(|f| f.detections.len()).sum::<usize>());
-    assert_eq!(lines(&dir.join("tracks.csv"))[0], "frame,time_s,id,x_m,y_m,vx_mps,vy_mps");
+    assert_eq!(
+        lines(&dir.join("tracks.csv"))[0],
+        "frame,time_s,id,x_m,y_m,vx_mps,vy_mps,x_odom_m,y_odom_m"
+    );
     let out = dir.join("det.mcap");
     write_detections_mcap(&frames, &out).unwrap();
     let back = import_bytes(&std::fs::read(&out).unwrap(), "/scan", "/odom").unwrap();
@@ -347,9 +352,110 @@ fn detection_on_an_imported_recording_writes_csv_and_mcap() {
     // Stamps out of order (receive order in a bag) do not stop the tracker.
     let mut shuffled = imp.scans.clone();
     shuffled.swap(1, 2);
-    assert_eq!(run_detection(&mut det, &shuffled, &[]).unwrap().len(), shuffled.len());
+    let n = run_detection(&mut det, &shuffled, &[], &[], Pose2::IDENTITY).unwrap().len();
+    assert_eq!(n, shuffled.len());
     let err = AnyDetector::new(DetectorChoice::PublishedPetra, Path::new("/nonexistent"));
     assert!(format!("{:#}", err.err().unwrap()).contains("not found"));
+}
+
+/// URG-like scans (682 beams) from a laser at `(x, 0)` heading +x of a standing person's two
+/// legs at world `(3, ±0.12)`, radius 6 cm, for `x` = 0, 0.1, … (the robot drives 0.1 m a scan).
+fn driving_past_a_person(frames: usize) -> (Vec<LaserScan>, Vec<Odometry>) {
+    let legs = [(3.0, 0.12), (3.0, -0.12)];
+    let (mut scans, mut odom) = (Vec::new(), Vec::new());
+    for k in 0..frames {
+        let x0 = 0.1 * k as f64;
+        let n = 682;
+        let (a0, inc) = (-2.086_214_f32, 0.006_136_f32);
+        let ranges = (0..n)
+            .map(|i| {
+                let a = f64::from(a0 + inc * i as f32);
+                let (dx, dy) = (a.cos(), a.sin());
+                let mut best = f64::INFINITY;
+                for (cx, cy) in legs {
+                    let (ox, oy) = (cx - x0, cy);
+                    let b = ox * dx + oy * dy;
+                    let disc = b * b - (ox * ox + oy * oy - 0.06 * 0.06);
+                    if disc >= 0.0 && b - disc.sqrt() > 0.0 {
+                        best = best.min(b - disc.sqrt());
+                    }
+                }
+                best as f32
+            })
+            .collect();
+        let stamp_s = 0.1 * k as f64;
+        scans.push(LaserScan {
+            stamp_s,
+            frame_id: "laser".into(),
+            angle_min: a0,
+            angle_max: a0 + inc * (n - 1) as f32,
+            angle_increment: inc,
+            time_increment: 0.0,
+            scan_time: 0.1,
+            range_min: 0.02,
+            range_max: 5.6,
+            ranges,
+            intensities: vec![],
+        });
+        odom.push(Odometry {
+            stamp_s,
+            pose: Pose2::new(x0, 0.0, 0.0),
+            twist: Twist2 { vx_mps: 1.0, vy_mps: 0.0, wz_radps: 0.0 },
+        });
+    }
+    (scans, odom)
+}
+
+#[test]
+fn with_odometry_a_driving_robot_tracks_a_standing_person_in_place() {
+    let (scans, odom) = driving_past_a_person(12);
+    let mut det = AnyDetector::new(DetectorChoice::Baseline, Path::new("/nonexistent")).unwrap();
+    let frames = run_detection(&mut det, &scans, &[], &odom, Pose2::IDENTITY).unwrap();
+    let last = frames.last().unwrap();
+    assert!(!last.detections.is_empty(), "the person is detected");
+    // Laser frame: the person is 3 - 1.1 m ahead in the last scan.
+    let d = &last.detections[0];
+    assert!((d.x_m - 1.9).abs() < 0.1 && d.y_m.abs() < 0.1, "{d:?}");
+    // The tracker ran in odom: the person's track stands at (3, 0), nearly still.
+    let t = last.tracks_odom.iter().find(|t| (t.x_m - 3.0).abs() < 0.15).expect("track at 3 m");
+    assert!(t.y_m.abs() < 0.1 && t.vx_mps.abs() < 0.3, "{t:?}");
+    // and the same track, mapped into the last laser frame, is where the person is.
+    let tl = last.tracks.iter().find(|l| l.id == t.id).unwrap();
+    assert!((tl.x_m - 1.9).abs() < 0.15, "{tl:?}");
+    // Without odometry the same track runs towards the robot at the robot's speed.
+    let frames = run_detection(&mut det, &scans, &[], &[], Pose2::IDENTITY).unwrap();
+    let last = frames.last().unwrap();
+    let t = last.tracks_odom.iter().find(|t| (t.x_m - 1.9).abs() < 0.15).expect("laser track");
+    assert!(t.vx_mps < -0.5, "{t:?}");
+    let unordered = [odom[1], odom[0]];
+    let err = run_detection(&mut det, &scans, &[], &unordered, Pose2::IDENTITY).unwrap_err();
+    assert!(err.to_string().contains("not in order"), "{err}");
+}
+
+#[test]
+fn laser_poses_come_from_the_nearest_odometry() {
+    use super::detect::laser_in_odom_at;
+    let o = |t: f64, x: f64| Odometry {
+        stamp_s: t,
+        pose: Pose2::new(x, 0.0, std::f64::consts::FRAC_PI_2),
+        twist: Twist2::default(),
+    };
+    let odom = [o(0.0, 0.0), o(1.0, 10.0), o(2.0, 20.0)];
+    let mount = Pose2::new(0.5, 0.0, 0.0);
+    assert_eq!(laser_in_odom_at(&[], 1.0, mount), None);
+    let at = |t| laser_in_odom_at(&odom, t, mount).unwrap();
+    assert!((at(1.4).x_m - 10.0).abs() < 1e-12 && (at(1.4).y_m - 0.5).abs() < 1e-12);
+    assert!((at(1.6).x_m - 20.0).abs() < 1e-12);
+    assert!((at(-5.0).x_m - 0.0).abs() < 1e-12 && (at(9.0).x_m - 20.0).abs() < 1e-12);
+}
+
+#[test]
+fn poses_parse_or_say_why_not() {
+    use crate::cli::ros::parse_pose;
+    assert_eq!(parse_pose("0.1,-0.2,1.5"), Ok(Pose2::new(0.1, -0.2, 1.5)));
+    assert!(parse_pose("1,2").unwrap_err().contains("x,y,yaw"));
+    assert!(parse_pose("1,2,nan").unwrap_err().contains("finite"));
+    assert!(parse_pose("1,a,2").unwrap_err().contains("`a`"));
 }
 
 #[test]
@@ -363,6 +469,7 @@ fn commands_on_bad_input_write_nothing() {
         bag,
         topic: topic.into(),
         odom_topic: "/odom".into(),
+        laser_in_base: Pose2::IDENTITY,
         detector: DetectorChoice::Baseline,
         petra_models: None,
         out: out.clone(),
