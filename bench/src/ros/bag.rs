@@ -89,17 +89,7 @@ impl<'a> Cursor<'a> {
         self.data.len() - self.pos
     }
     fn take(&mut self, n: usize, what: &'static str) -> Result<&'a [u8], DecodeError> {
-        if self.remaining() < n {
-            return Err(DecodeError::Truncated {
-                what,
-                need: n,
-                at: self.pos,
-                have: self.remaining(),
-            });
-        }
-        let s = &self.data[self.pos..self.pos + n];
-        self.pos += n;
-        Ok(s)
+        super::cdr::take_bytes(self.data, &mut self.pos, n, what)
     }
     fn u32(&mut self, what: &'static str) -> Result<u32, DecodeError> {
         Ok(u32::from_le_bytes(self.take(4, what)?.try_into().unwrap_or([0; 4])))

@@ -120,6 +120,23 @@ impl CdrWriter {
     }
 }
 
+/// The `n` bytes of `data` at `*pos`, advancing it; a [`DecodeError::Truncated`] naming `what`
+/// when fewer are left. The bounds check of both readers (CDR here, ROS 1 in `bag`).
+pub(crate) fn take_bytes<'a>(
+    data: &'a [u8],
+    pos: &mut usize,
+    n: usize,
+    what: &'static str,
+) -> Result<&'a [u8], DecodeError> {
+    let have = data.len().saturating_sub(*pos);
+    if have < n {
+        return Err(DecodeError::Truncated { what, need: n, at: *pos, have });
+    }
+    let s = &data[*pos..*pos + n];
+    *pos += n;
+    Ok(s)
+}
+
 /// Reads a CDR payload, checking the encapsulation header and every length.
 #[derive(Debug, Clone)]
 pub struct CdrReader<'a> {
@@ -154,17 +171,7 @@ impl<'a> CdrReader<'a> {
     }
 
     fn take(&mut self, n: usize, what: &'static str) -> Result<&'a [u8], DecodeError> {
-        if self.remaining() < n {
-            return Err(DecodeError::Truncated {
-                what,
-                need: n,
-                at: self.pos,
-                have: self.remaining(),
-            });
-        }
-        let s = &self.data[self.pos..self.pos + n];
-        self.pos += n;
-        Ok(s)
+        take_bytes(self.data, &mut self.pos, n, what)
     }
 
     fn array<const N: usize>(&mut self, what: &'static str) -> Result<[u8; N], DecodeError> {
