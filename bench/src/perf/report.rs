@@ -66,9 +66,36 @@ fn read_json<T: serde::de::DeserializeOwned>(p: &Path) -> anyhow::Result<T> {
     serde_json::from_str(&text).with_context(|| format!("{}: not criterion output", p.display()))
 }
 
+/// Results measured more than this long before the newest are left out as stale: criterion
+/// keeps the folders of benchmarks that were renamed or removed from the suite.
+pub const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(24 * 3600);
+
 /// Every benchmark under `criterion_dir`, sorted by id. A directory without results is an
 /// error that says how to make some.
 pub fn collect(criterion_dir: &Path) -> anyhow::Result<Vec<BenchResult>> {
+    Ok(collect_fresh(criterion_dir)?.0)
+}
+
+/// [`collect`]'s results, without those measured more than [`STALE_AFTER`] before the newest;
+/// the ids of the stale ones second.
+pub fn collect_fresh(criterion_dir: &Path) -> anyhow::Result<(Vec<BenchResult>, Vec<String>)> {
+    let all = collect_all(criterion_dir)?;
+    let newest = all.iter().filter_map(|(_, t)| *t).max();
+    let (mut fresh, mut stale) = (Vec::new(), Vec::new());
+    for (r, t) in all {
+        match (newest, t) {
+            (Some(n), Some(t)) if n.duration_since(t).unwrap_or_default() > STALE_AFTER => {
+                stale.push(r.id);
+            }
+            _ => fresh.push(r),
+        }
+    }
+    Ok((fresh, stale))
+}
+
+fn collect_all(
+    criterion_dir: &Path,
+) -> anyhow::Result<Vec<(BenchResult, Option<std::time::SystemTime>)>> {
     let mut dirs = Vec::new();
     find_new_dirs(criterion_dir, &mut dirs).with_context(|| {
         format!("{}: no criterion output (run `cargo bench` first)", criterion_dir.display())
@@ -96,15 +123,19 @@ pub fn collect(criterion_dir: &Path) -> anyhow::Result<Vec<BenchResult>> {
         });
         let elements =
             b.throughput.as_ref().and_then(|t| t.get("Elements")).and_then(|v| v.as_u64());
-        out.push(BenchResult {
-            id: b.full_id,
-            group: b.group_id,
-            median_ns: e.median.point_estimate,
-            p95_ns,
-            elements,
-        });
+        let measured = std::fs::metadata(d.join("estimates.json")).and_then(|m| m.modified()).ok();
+        out.push((
+            BenchResult {
+                id: b.full_id,
+                group: b.group_id,
+                median_ns: e.median.point_estimate,
+                p95_ns,
+                elements,
+            },
+            measured,
+        ));
     }
-    out.sort_by(|a, b| a.id.cmp(&b.id));
+    out.sort_by(|a, b| a.0.id.cmp(&b.0.id));
     Ok(out)
 }
 
@@ -148,7 +179,17 @@ pub fn markdown(results: &[BenchResult], previous: &BTreeMap<String, f64>, heade
 
 /// Writes `latest.md` and `latest.json` into `out` from `criterion_dir`; returns the count.
 pub fn write(criterion_dir: &Path, out: &Path, header: &str) -> anyhow::Result<usize> {
-    let results = collect(criterion_dir)?;
+    let (results, stale) = collect_fresh(criterion_dir)?;
+    let header = if stale.is_empty() {
+        header.to_string()
+    } else {
+        format!(
+            "{header}\n\nLeft out, measured more than a day before the rest (criterion keeps \
+             the folders of renamed or removed benchmarks): {}.",
+            stale.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(", ")
+        )
+    };
+    let header = header.as_str();
     let json = out.join("latest.json");
     let previous: BTreeMap<String, f64> = if json.exists() {
         let old: Vec<BenchResult> = read_json(&json)?;
@@ -202,6 +243,25 @@ mod tests {
         assert_eq!(results[0].p95_ns, Some(4500.0));
         let md = markdown(&results, &BTreeMap::from([("g/f/1".to_string(), 1000.0)]), "h");
         assert!(md.contains("| `g/f/1` | 2.00 µs | 4.50 µs | 500.0 M/s | 2.00× |"), "{md}");
+        // A second benchmark measured two days earlier is left out as stale.
+        let old = dir.join("crit/g/old_1/new");
+        std::fs::create_dir_all(&old).unwrap();
+        for f in ["benchmark.json", "estimates.json", "sample.json"] {
+            let text = std::fs::read_to_string(new.join(f)).unwrap().replace("g/f/1", "g/old/1");
+            std::fs::write(old.join(f), text).unwrap();
+        }
+        let two_days = std::time::Duration::from_secs(48 * 3600);
+        let then = std::fs::metadata(new.join("estimates.json")).unwrap().modified().unwrap();
+        std::fs::File::options()
+            .write(true)
+            .open(old.join("estimates.json"))
+            .unwrap()
+            .set_modified(then - two_days)
+            .unwrap();
+        let (fresh, stale) = collect_fresh(&dir.join("crit")).unwrap();
+        assert_eq!(fresh.iter().map(|r| r.id.as_str()).collect::<Vec<_>>(), ["g/f/1"]);
+        assert_eq!(stale, ["g/old/1"]);
+        assert_eq!(collect(&dir.join("crit")).unwrap().len(), 1);
         let err = collect(&dir.join("missing")).unwrap_err().to_string();
         assert!(err.contains("cargo bench"), "{err}");
         let _ = std::fs::remove_dir_all(&dir);
