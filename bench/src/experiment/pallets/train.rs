@@ -346,13 +346,18 @@ pub fn classifier_kfold(
                 .zip(&probs)
                 .filter(|&(&i, &p)| (p >= 0.5) == (y.data[2 * i + 1] > 0.5))
                 .count();
-            rows.push(FoldRow {
-                k,
-                fold: fold + 1,
-                test: test.len(),
-                correct,
-                accuracy: correct as f64 / test.len().max(1) as f64,
-            });
+            let accuracy = correct as f64 / test.len().max(1) as f64;
+            if progress {
+                // One line a fold: bars are hidden when stderr is not a terminal, and a fold of
+                // the `standard` preset takes minutes.
+                eprintln!(
+                    "  k = {k}, fold {}/{k}: {:.2} % of {}",
+                    fold + 1,
+                    100.0 * accuracy,
+                    test.len()
+                );
+            }
+            rows.push(FoldRow { k, fold: fold + 1, test: test.len(), correct, accuracy });
         }
     }
     Ok((rows, epochs))
