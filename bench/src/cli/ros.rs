@@ -68,7 +68,7 @@ pub struct DetectArgs {
     pub odom_topic: String,
     /// The laser's mounting on `base_link`, `x,y,yaw` (metres, radians), for tracking in
     /// `odom` (the file's `/tf` is not read).
-    #[arg(long, value_parser = parse_pose, default_value = "0,0,0", allow_hyphen_values = true)]
+    #[arg(long, value_parser = super::scan::parse_pose, default_value = "0,0,0", allow_hyphen_values = true)]
     pub laser_in_base: Pose2,
     /// Detector: the geometric leg detector, or PeTra with the published bootstrapping model.
     #[arg(long, value_enum, default_value_t = DetectorChoice::Baseline)]
@@ -83,18 +83,6 @@ pub struct DetectArgs {
     /// Also write the scans with detections and tracks as markers to this MCAP file.
     #[arg(long)]
     pub mcap: Option<PathBuf>,
-}
-
-/// Parses `x,y,yaw` (metres, radians) into a pose.
-pub fn parse_pose(s: &str) -> Result<Pose2, String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|f| f.trim().parse::<f64>().map_err(|e| format!("`{f}`: {e}")))
-        .collect::<Result<_, _>>()?;
-    match v[..] {
-        [x, y, yaw] if v.iter().all(|f| f.is_finite()) => Ok(Pose2::new(x, y, yaw)),
-        _ => Err(format!("expected x,y,yaw (three finite numbers), got `{s}`")),
-    }
 }
 
 /// Runs `scanbench detect`.

@@ -451,9 +451,9 @@ fn laser_poses_come_from_the_nearest_odometry() {
 
 #[test]
 fn poses_parse_or_say_why_not() {
-    use crate::cli::ros::parse_pose;
+    use crate::cli::scan::parse_pose;
     assert_eq!(parse_pose("0.1,-0.2,1.5"), Ok(Pose2::new(0.1, -0.2, 1.5)));
-    assert!(parse_pose("1,2").unwrap_err().contains("x,y,yaw"));
+    assert!(parse_pose("1,2").unwrap_err().contains("x_m,y_m,yaw_rad"));
     assert!(parse_pose("1,2,nan").unwrap_err().contains("finite"));
     assert!(parse_pose("1,a,2").unwrap_err().contains("`a`"));
 }
