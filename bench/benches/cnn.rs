@@ -142,7 +142,7 @@ fn fast_train_step(net: &mut UNet, x: &Nhwc, t: &Nhwc, grad: &mut Nhwc) -> f64 {
 }
 
 /// Median of a finished benchmark, from criterion's `estimates.json`.
-fn median_ns(id: &str) -> Option<f64> {
+pub(crate) fn median_ns(id: &str) -> Option<f64> {
     let root = std::env::var_os("CARGO_TARGET_DIR")
         .map(std::path::PathBuf::from)
         .unwrap_or_else(|| std::path::PathBuf::from("target"));

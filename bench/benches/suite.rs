@@ -4,6 +4,7 @@
 
 mod cnn;
 mod generate;
+mod pallet_nets;
 mod pallets;
 mod petra;
 mod raycast;
@@ -17,7 +18,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = raycast::group, world::group, generate::group, cnn::group, petra::group,
+    targets = raycast::group, world::group, generate::group, cnn::group, pallet_nets::group, petra::group,
         pallets::group, track::group
 }
 criterion_main!(benches);

@@ -318,17 +318,175 @@ fn geom(s: &Conv2dSpec, input: &Nhwc) -> Result<Geom> {
     Ok(Geom { h: input.h, w: input.w, ho, wo })
 }
 
-/// Forward pass over a batch: `act(bias + input ⋆ kernel)`, rows in parallel.
+/// Bounding span `xa..xb` of each output row's pixels whose receptive field holds a non-zero
+/// input value. Outside it the input window is all zeros, so the dense kernels compute there
+/// exactly the response to an all-zero input (the accumulators stay `+0`, and a zero product
+/// adds nothing, whatever the order): skipping those pixels changes no bit. This is what makes
+/// the pallet classifier cheap, whose canvas is zero outside one detected box.
+pub(crate) fn output_spans(
+    s: &Conv2dSpec,
+    g: Geom,
+    input: &[f32],
+    spans: &mut Vec<(usize, usize)>,
+) {
+    let (pt, pl) = s.pads();
+    let row_len = g.w * s.cin;
+    spans.clear();
+    if row_len == 0 {
+        spans.resize(g.ho, (0, 0));
+        return;
+    }
+    // Bounding span of the non-zero pixels of each input row (`-0.0` counts as zero).
+    let rows: Vec<Option<(usize, usize)>> = input
+        .chunks_exact(row_len)
+        .map(|row| {
+            let nz = |px: &[f32]| px.iter().any(|&v| v != 0.0);
+            let first = row.chunks_exact(s.cin).position(nz)?;
+            let last = row.chunks_exact(s.cin).rposition(nz)?;
+            Some((first, last))
+        })
+        .collect();
+    for yo in 0..g.ho {
+        let (mut lo, mut hi) = (isize::MAX, isize::MIN);
+        for dy in 0..s.kh {
+            let Some(yi) = (yo + dy).checked_sub(pt).filter(|&y| y < g.h) else { continue };
+            if let Some((first, last)) = rows[yi] {
+                // Output q reads input q + dx - pl for dx in 0..kw.
+                lo = lo.min(first as isize + pl as isize - (s.kw as isize - 1));
+                hi = hi.max(last as isize + pl as isize + 1);
+            }
+        }
+        let xa = lo.clamp(0, g.wo as isize) as usize;
+        let xb = hi.clamp(0, g.wo as isize) as usize;
+        spans.push(if xa < xb { (xa, xb) } else { (0, 0) });
+    }
+}
+
+/// The output at a pixel whose input window is all zeros, `act(bias)`, computed by the dense
+/// kernel itself on a zero window (so bit-identical to what it computes there).
+fn zero_response(isa: Isa, s: &Conv2dSpec, kernel: &[f32], bias: &[f32]) -> Vec<f32> {
+    let valid = Conv2dSpec { padding: Padding::Valid, ..*s };
+    let patch = vec![0.0f32; s.kh * s.kw * s.cin];
+    let mut out = vec![0.0f32; s.cout];
+    let g = Geom { h: s.kh, w: s.kw, ho: 1, wo: 1 };
+    conv_forward_image(isa, &valid, g, &patch, kernel, bias, &mut out, false);
+    out
+}
+
+/// [`conv_forward_image`] computing only each row's `spans` and filling the rest with `zero`,
+/// the all-zero response: the same bits, at the cost of the non-zero region only.
+#[allow(clippy::too_many_arguments)]
+fn conv_forward_image_spans(
+    isa: Isa,
+    s: &Conv2dSpec,
+    g: Geom,
+    input: &[f32],
+    kernel: &[f32],
+    bias: &[f32],
+    spans: &[(usize, usize)],
+    zero: &[f32],
+    out: &mut [f32],
+    par: bool,
+) {
+    let c = s.cout;
+    let zero_row: Vec<f32> = zero.iter().copied().cycle().take(g.wo * c).collect();
+    for_rows(out, g.wo * c, par, |yo, orow, taps| {
+        let (xa, xb) = spans[yo];
+        let (xa, xb) = if xa < xb { (xa, xb) } else { (g.wo, g.wo) };
+        orow[..xa * c].copy_from_slice(&zero_row[..xa * c]);
+        orow[xb * c..].copy_from_slice(&zero_row[xb * c..]);
+        if xa < xb {
+            let span = &mut orow[xa * c..xb * c];
+            conv_forward_span(isa, s, g, input, kernel, bias, yo, xa, span, taps);
+        }
+    });
+}
+
+/// Output rows below which images, not rows, run in parallel (a dense layer has one row).
+const MIN_ROWS_PARALLEL: usize = 8;
+
+/// Forward pass over a batch: `act(bias + input ⋆ kernel)`, rows in parallel (images, for
+/// outputs of few rows). Only each row's [`output_spans`] is computed; the result is
+/// bit-identical to the dense kernel's over the whole image.
 pub fn conv2d(input: &Nhwc, kernel: &[f32], bias: &[f32], s: &Conv2dSpec) -> Result<Nhwc> {
     check_params(s, kernel, bias)?;
     let g = geom(s, input)?;
+    let isa = Isa::detect();
+    let zero = zero_response(isa, s, kernel, bias);
     let mut out = Nhwc::zeros(input.n, g.ho, g.wo, s.cout);
     let (ilen, olen) = (g.h * g.w * s.cin, g.ho * g.wo * s.cout);
-    for n in 0..input.n {
-        let (src, dst) = (&input.data[n * ilen..][..ilen], &mut out.data[n * olen..][..olen]);
-        conv_forward_image(Isa::detect(), s, g, src, kernel, bias, dst, true);
+    if ilen == 0 || olen == 0 {
+        return Ok(out);
+    }
+    let one = |src: &[f32], dst: &mut [f32], spans: &mut Vec<(usize, usize)>, par: bool| {
+        output_spans(s, g, src, spans);
+        conv_forward_image_spans(isa, s, g, src, kernel, bias, spans, &zero, dst, par);
+    };
+    if g.ho >= MIN_ROWS_PARALLEL {
+        let mut spans = Vec::new();
+        for (src, dst) in input.data.chunks_exact(ilen).zip(out.data.chunks_exact_mut(olen)) {
+            one(src, dst, &mut spans, true);
+        }
+    } else {
+        input
+            .data
+            .par_chunks_exact(ilen)
+            .zip(out.data.par_chunks_exact_mut(olen))
+            .for_each_init(Vec::new, |spans, (src, dst)| one(src, dst, spans, false));
     }
     Ok(out)
+}
+
+/// Adds a batch's kernel gradient (taps in parallel: each tap owns its `cin × cout` block and
+/// sums images and rows in order, so the bits match [`conv_weight_grad_image`] image by image)
+/// and bias gradient, over each row's [`output_spans`] only: outside them the input window is
+/// zero and every product vanishes.
+#[allow(clippy::too_many_arguments)]
+fn conv_weight_grad_batch(
+    isa: Isa,
+    s: &Conv2dSpec,
+    g: Geom,
+    input: &[f32],
+    grad_out: &[f32],
+    spans: &[(usize, usize)],
+    dk: &mut [f32],
+    db: &mut [f32],
+) {
+    let (pt, pl) = s.pads();
+    let (ilen, olen) = (g.h * g.w * s.cin, g.ho * g.wo * s.cout);
+    let (row_len_in, row_len_g) = (g.w * s.cin, g.wo * s.cout);
+    let kmat = s.cin * s.cout;
+    if ilen == 0 || olen == 0 || kmat == 0 {
+        return;
+    }
+    dk.par_chunks_mut(kmat).enumerate().for_each(|(t, dkt)| {
+        let (dy, dx) = (t / s.kw, t % s.kw);
+        let images = input.chunks_exact(ilen).zip(grad_out.chunks_exact(olen));
+        for ((x, gr), sp) in images.zip(spans.chunks_exact(g.ho)) {
+            for (yo, &(xa, xb)) in sp.iter().enumerate() {
+                let Some(yi) = (yo + dy).checked_sub(pt).filter(|&y| y < g.h) else { continue };
+                if xa >= xb {
+                    continue;
+                }
+                let r = WgradRow {
+                    input: &x[yi * row_len_in..][..row_len_in],
+                    w_in: g.w,
+                    cj: s.cin,
+                    stride: 1,
+                    off: (xa + dx) as isize - pl as isize,
+                    g: &gr[yo * row_len_g + xa * s.cout..][..(xb - xa) * s.cout],
+                    cout: s.cout,
+                    nq: xb - xa,
+                    gstride: 1,
+                    gphase: 0,
+                };
+                wgrad_row(isa, &r, dkt);
+            }
+        }
+    });
+    for row in grad_out.chunks_exact(row_len_g) {
+        bias_grad_row(row, s.cout, db);
+    }
 }
 
 /// Backward pass over a batch. `output` is the forward result (its sign masks the ReLU; unused
@@ -343,6 +501,33 @@ pub fn conv2d_backward(
     grad_kernel: &mut [f32],
     grad_bias: &mut [f32],
 ) -> Result<Nhwc> {
+    let grads = Conv2dGrads { kernel: grad_kernel, bias: grad_bias, input: true };
+    conv2d_backward_into(input, kernel, s, output, grad_out, grads)
+        .map(|g| g.expect("input gradient requested"))
+}
+
+/// Where [`conv2d_backward_into`] adds the parameter gradients, and whether it computes the
+/// input gradient (a network's first layer has no use for it).
+#[derive(Debug)]
+pub struct Conv2dGrads<'a> {
+    /// Kernel gradient, added into.
+    pub kernel: &'a mut [f32],
+    /// Bias gradient, added into.
+    pub bias: &'a mut [f32],
+    /// Compute and return the input gradient.
+    pub input: bool,
+}
+
+/// [`conv2d_backward`] with the input gradient optional (`None` when not asked for).
+pub fn conv2d_backward_into(
+    input: &Nhwc,
+    kernel: &[f32],
+    s: &Conv2dSpec,
+    output: &Nhwc,
+    grad_out: &Nhwc,
+    grads: Conv2dGrads<'_>,
+) -> Result<Option<Nhwc>> {
+    let Conv2dGrads { kernel: grad_kernel, bias: grad_bias, input: want_input } = grads;
     check_params(s, kernel, grad_bias)?;
     check_params(s, grad_kernel, grad_bias)?;
     let g = geom(s, input)?;
@@ -351,28 +536,129 @@ pub fn conv2d_backward(
         check_shape("conv2d output", output, [input.n, g.ho, g.wo, s.cout])?;
     }
     let isa = Isa::detect();
-    let mut kt = Vec::new();
-    transpose_kernel(s.kh, s.kw, s.cin, s.cout, kernel, &mut kt);
     let mut masked = grad_out.data.clone();
     if s.relu {
         relu_mask(&output.data, &grad_out.data, &mut masked);
     }
-    let mut grad_in = Nhwc::zeros(input.n, g.h, g.w, s.cin);
     let (ilen, olen) = (g.h * g.w * s.cin, g.ho * g.wo * s.cout);
-    for n in 0..input.n {
-        let gi = &masked[n * olen..][..olen];
-        let src = &input.data[n * ilen..][..ilen];
-        conv_input_grad_image(
-            isa,
-            s,
-            g,
-            gi,
-            &kt,
-            &mut grad_in.data[n * ilen..][..ilen],
-            false,
-            true,
-        );
-        conv_weight_grad_image(isa, s, g, src, gi, grad_kernel, grad_bias);
+    let mut spans = Vec::with_capacity(input.n * g.ho);
+    let mut one = Vec::new();
+    for src in input.data.chunks_exact(ilen.max(1)).take(input.n) {
+        output_spans(s, g, src, &mut one);
+        spans.extend_from_slice(&one);
     }
-    Ok(grad_in)
+    conv_weight_grad_batch(isa, s, g, &input.data, &masked, &spans, grad_kernel, grad_bias);
+    if !want_input {
+        return Ok(None);
+    }
+    let mut kt = Vec::new();
+    transpose_kernel(s.kh, s.kw, s.cin, s.cout, kernel, &mut kt);
+    let mut grad_in = Nhwc::zeros(input.n, g.h, g.w, s.cin);
+    if ilen == 0 || olen == 0 {
+        return Ok(Some(grad_in));
+    }
+    let per_image = |gi: &[f32], dst: &mut [f32], par: bool| {
+        conv_input_grad_image(isa, s, g, gi, &kt, dst, false, par);
+    };
+    let pairs = masked.chunks_exact(olen).zip(grad_in.data.chunks_exact_mut(ilen));
+    if g.h >= MIN_ROWS_PARALLEL {
+        pairs.for_each(|(gi, dst)| per_image(gi, dst, true));
+    } else {
+        masked
+            .par_chunks_exact(olen)
+            .zip(grad_in.data.par_chunks_exact_mut(ilen))
+            .for_each(|(gi, dst)| per_image(gi, dst, false));
+    }
+    Ok(Some(grad_in))
+}
+
+#[cfg(test)]
+mod span_tests {
+    //! The span-restricted forward and weight gradient against the dense kernels, bit for bit,
+    //! on canvases that are zero outside one box (the pallet classifier's input) and on dense,
+    //! all-zero and edge-touching inputs.
+    use super::*;
+    use rand::{RngExt, SeedableRng, rngs::StdRng};
+
+    /// `n` images `h × w × c`, random values inside the box `y0..y1, x0..x1`, zeros elsewhere
+    /// (with a few isolated zeros inside, as in a scan image).
+    fn boxed(n: usize, h: usize, w: usize, c: usize, bx: [usize; 4], seed: u64) -> Nhwc {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let [y0, y1, x0, x1] = bx;
+        let mut t = Nhwc::zeros(n, h, w, c);
+        for (i, v) in t.data.iter_mut().enumerate() {
+            let (y, x) = ((i / c / w) % h, (i / c) % w);
+            if (y0..y1).contains(&y) && (x0..x1).contains(&x) && rng.random_range(0.0..1.0) < 0.7 {
+                *v = rng.random_range(-1.0f32..1.0);
+            }
+        }
+        t
+    }
+
+    fn rand_vec(n: usize, seed: u64) -> Vec<f32> {
+        let mut rng = StdRng::seed_from_u64(seed);
+        (0..n).map(|_| rng.random_range(-0.5f32..0.5)).collect()
+    }
+
+    fn bits(v: &[f32]) -> Vec<u32> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    #[test]
+    fn spans_change_no_bit_of_forward_or_weight_gradient() {
+        let isa = Isa::detect();
+        let cases = [
+            // (k, cin, cout, padding, h, w, box [y0, y1, x0, x1])
+            (10, 3, 25, Padding::Valid, 40, 37, [12, 20, 9, 17]),
+            (5, 3, 8, Padding::Valid, 24, 24, [0, 3, 20, 24]),
+            (3, 3, 40, Padding::Same, 32, 32, [5, 9, 0, 32]),
+            (4, 2, 3, Padding::Same, 17, 19, [16, 17, 18, 19]),
+            (3, 2, 5, Padding::Same, 12, 12, [0, 12, 0, 12]),
+            (3, 2, 5, Padding::Same, 12, 12, [0, 0, 0, 0]),
+            (1, 4, 6, Padding::Same, 9, 11, [2, 7, 3, 5]),
+        ];
+        for (ci, &(k, cin, cout, padding, h, w, bx)) in cases.iter().enumerate() {
+            let s = Conv2dSpec { kh: k, kw: k, cin, cout, padding, relu: ci % 2 == 0 };
+            let seed = 100 * ci as u64;
+            let x = boxed(3, h, w, cin, bx, seed);
+            let kernel = rand_vec(s.kernel_len(), seed + 1);
+            let bias = rand_vec(cout, seed + 2);
+            let (ho, wo) = s.out_size(h, w).unwrap();
+            let g = Geom { h, w, ho, wo };
+            let (ilen, olen) = (h * w * cin, ho * wo * cout);
+
+            let fast = conv2d(&x, &kernel, &bias, &s).unwrap();
+            let mut dense = vec![0.0f32; 3 * olen];
+            for (src, dst) in x.data.chunks_exact(ilen).zip(dense.chunks_exact_mut(olen)) {
+                conv_forward_image(isa, &s, g, src, &kernel, &bias, dst, false);
+            }
+            assert_eq!(bits(&fast.data), bits(&dense), "forward, case {ci}");
+
+            let gout = Nhwc::from_vec(3, ho, wo, cout, rand_vec(3 * olen, seed + 3));
+            let (mut dk, mut db) = (vec![0.0f32; kernel.len()], vec![0.0f32; cout]);
+            let grads = Conv2dGrads { kernel: &mut dk, bias: &mut db, input: false };
+            let none = conv2d_backward_into(&x, &kernel, &s, &fast, &gout, grads).unwrap();
+            assert!(none.is_none());
+            let (mut dk_ref, mut db_ref) = (vec![0.0f32; kernel.len()], vec![0.0f32; cout]);
+            let mut masked = gout.data.clone();
+            if s.relu {
+                relu_mask(&fast.data, &gout.data, &mut masked);
+            }
+            for (src, gi) in x.data.chunks_exact(ilen).zip(masked.chunks_exact(olen)) {
+                conv_weight_grad_image(isa, &s, g, src, gi, &mut dk_ref, &mut db_ref);
+            }
+            assert_eq!(bits(&dk), bits(&dk_ref), "kernel gradient, case {ci}");
+            assert_eq!(bits(&db), bits(&db_ref), "bias gradient, case {ci}");
+        }
+    }
+
+    #[test]
+    fn spans_bound_the_non_zero_receptive_fields() {
+        let s = Conv2dSpec { kh: 3, kw: 3, cin: 1, cout: 1, padding: Padding::Same, relu: false };
+        let mut x = vec![0.0f32; 6 * 8];
+        x[2 * 8 + 4] = 1.0; // row 2, column 4
+        let mut spans = Vec::new();
+        output_spans(&s, Geom { h: 6, w: 8, ho: 6, wo: 8 }, &x, &mut spans);
+        assert_eq!(spans, vec![(0, 0), (3, 6), (3, 6), (3, 6), (0, 0), (0, 0)]);
+    }
 }

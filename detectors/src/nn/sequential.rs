@@ -6,7 +6,7 @@
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use serde::{Deserialize, Serialize};
 
-use super::conv::{Conv2dSpec, Padding, conv2d, conv2d_backward};
+use super::conv::{Conv2dGrads, Conv2dSpec, Padding, conv2d, conv2d_backward_into};
 use super::error::{NnError, Result};
 use super::pool::{PoolSpec, max_pool, max_pool_backward};
 use super::{Network, Nhwc, Param, Trainable};
@@ -222,15 +222,14 @@ impl Sequential {
                     let (head, tail) = self.params.split_at_mut(param + 1);
                     let kernel = &mut head[param];
                     let bias = &mut tail[0];
-                    conv2d_backward(
-                        x,
-                        &kernel.value,
-                        &spec,
-                        y,
-                        &grad,
-                        &mut kernel.grad,
-                        &mut bias.grad,
-                    )?
+                    // The first layer's input gradient would go nowhere: skipped.
+                    let grads = Conv2dGrads {
+                        kernel: &mut kernel.grad,
+                        bias: &mut bias.grad,
+                        input: i > 0,
+                    };
+                    conv2d_backward_into(x, &kernel.value, &spec, y, &grad, grads)?
+                        .unwrap_or_default()
                 }
                 Op::Pool(spec) => max_pool_backward(x, y, &grad, spec)?,
             };
