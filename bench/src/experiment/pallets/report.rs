@@ -283,8 +283,10 @@ fn markdown(i: &Inputs, plots: &[String]) -> String {
         "Constant-velocity Kalman on the box centre, Hungarian on 1 − IoU (no match above {}), box \
          size averaged over {}, window {} frames; deleted when (age ≤ {} and visibility ≤ {}) or \
          max ≤ {} or mean ≤ {}; shown when (age > {} and max > {}) or age > {}. A track follows a \
-         pallet when its box overlaps the truth box by IoU ≥ {}. Pose: the face's returns in the \
-         track's box fitted by their principal axis; 800 vs 1200 mm face from its length.\n",
+         pallet when its box overlaps the truth box by IoU ≥ {}. Pose: the returns in the track's box \
+         fitted by a rectangle (search-based L-shape fitting, closeness criterion, Zhang et al. \
+         2017); the faces seen tell the 1200 mm side from the 800 mm one, the centre lies half \
+         the EPAL footprint behind them.\n",
         c.tracker.max_cost,
         c.tracker.size_window,
         c.tracker.time_window,
