@@ -2,7 +2,11 @@
 //! the EMARO lab with a Euro pallet 3 m ahead: drawing the 250² image, region proposals, and
 //! the whole detection (proposals → patch network → NMS) with the `ci` preset's narrow network
 //! and the thesis' Table 5.3 network (2.3 M parameters; seeded weights: the cost does not
-//! depend on training), and the classifier stage on one box at both presets' canvases.
+//! depend on training), the classifier stage on one box at both presets' canvases, and whole
+//! frames: a 40-frame `pallet_tracks` path through detector, classifier, tracker and pose (the
+//! thesis: 11-12 s in MATLAB; target 0.2 s). Untrained weights decide arbitrarily, so the path
+//! benches pass every box NMS keeps to the classifier (threshold 0) and every box it scores to
+//! the tracker: the most work a frame can take.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -10,23 +14,47 @@ use std::time::Duration;
 use criterion::{BenchmarkId, Criterion};
 use scanbench_detectors::nn::Sequential;
 use scanbench_detectors::pallet::{
-    DetectorConfig, ImageConfig, PalletClassifier, PalletDetector, ProposalConfig, ScanImage,
-    classifier_config, patch_net_config, propose,
+    DetectorConfig, ImageConfig, PalletClassifier, PalletDetector, PalletTracker, ProposalConfig,
+    ScanImage, TrackerConfig, classifier_config, estimate_pose, patch_net_config, propose,
+    window_points,
 };
 use scanbench_sim::record::Simulator;
 use scanbench_sim::scenario::recipe::{Overrides, Recipe};
 
-fn pallet_scan() -> scanbench_types::LaserScan {
+/// The scans of the 40-frame `pallet_tracks` path `index` (index 3: two pallets).
+fn pallet_path(index: u32) -> Vec<scanbench_types::LaserScan> {
     let recipe = Recipe::builtin("pallet_tracks").expect("recipe");
     let overrides = Overrides { recordings: None, frames_per_recording: None };
-    let s = recipe.scenario(0, 0, overrides).expect("scenario");
+    let s = recipe.scenario(0, index, overrides).expect("scenario");
     let mut sim = Simulator::new(&s).expect("simulator");
-    // Frame 15 of 40: about 3.5 m from the pallet.
-    let mut frame = sim.next_frame().expect("frame").expect("first frame");
-    for _ in 0..15 {
-        frame = sim.next_frame().expect("frame").expect("frame");
+    let mut scans = Vec::new();
+    while let Some(frame) = sim.next_frame().expect("frame") {
+        scans.push(frame.robot.scan);
     }
-    frame.robot.scan
+    scans
+}
+
+/// Frame 16 of path 0: about 3.5 m from the pallet.
+fn pallet_scan() -> scanbench_types::LaserScan {
+    pallet_path(0).swap_remove(15)
+}
+
+/// One frame of the pipeline as the experiment runs it: detection (with the classifier stage),
+/// a tracker step, and the pose of every shown track.
+fn frame(
+    det: &PalletDetector,
+    tracker: &mut PalletTracker,
+    scan: &scanbench_types::LaserScan,
+) -> usize {
+    let detections = det.detect(scan);
+    tracker.step(&detections);
+    let points = window_points(scan, &det.config.image);
+    tracker
+        .tracks()
+        .iter()
+        .filter(|t| t.shown)
+        .filter_map(|t| estimate_pose(&points, &t.bbox, &det.config.image))
+        .count()
 }
 
 /// Registers the `pallets` group.
@@ -68,6 +96,33 @@ pub fn group(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("classify_box", name), &name, |b, _| {
             b.iter(|| clf.probabilities(black_box(&image), &boxes).expect("forward"))
         });
+    }
+    // Whole frames: one 40-frame path per bench iteration, with a fresh tracker.
+    let paths = [("1_pallet", pallet_path(0)), ("2_pallets", pallet_path(3))];
+    g.sample_size(10);
+    for (name, filters, hidden, canvas, k, cf) in
+        [("ci", 8, 16, 64, 5, 8), ("standard", 40, 64, 125, 10, 25)]
+    {
+        let net = Sequential::new(patch_net_config(32, filters, hidden), 5).expect("net");
+        let cnet = Sequential::new(classifier_config(canvas, k, cf, 5), 6).expect("net");
+        let classifier = Some(PalletClassifier { net: cnet, canvas, threshold: 0.0 });
+        let det = PalletDetector {
+            net,
+            config: DetectorConfig { score_threshold: 0.0, ..config },
+            classifier,
+        };
+        for (pname, scans) in &paths {
+            g.throughput(criterion::Throughput::Elements(scans.len() as u64));
+            g.bench_function(
+                BenchmarkId::new(format!("path_{}_frames/{name}", scans.len()), pname),
+                |b| {
+                    b.iter(|| {
+                        let mut tracker = PalletTracker::new(TrackerConfig::default());
+                        scans.iter().map(|s| frame(&det, &mut tracker, black_box(s))).sum::<usize>()
+                    })
+                },
+            );
+        }
     }
     g.finish();
 }

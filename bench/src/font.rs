@@ -36,3 +36,34 @@ where
         .border_style(BLACK)
         .draw()
 }
+
+/// A plot's drawing area: an in-memory RGB bitmap.
+pub(crate) type Area<'a> =
+    plotters::drawing::DrawingArea<plotters::backend::BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// Draws a `size` plot with `draw` into memory and writes it to `path` as a PNG, atomically
+/// (a temporary file in the same folder, then a rename). The PNG is encoded by `image`, so
+/// plotters needs no image codec of its own.
+pub(crate) fn render_png(
+    path: &std::path::Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&Area<'_>) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    use anyhow::Context;
+    use plotters::drawing::IntoDrawingArea;
+    ensure_font();
+    let (w, h) = size;
+    let mut buf = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root =
+            plotters::backend::BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        draw(&root).with_context(|| format!("drawing {}", path.display()))?;
+        root.present().with_context(|| format!("drawing {}", path.display()))?;
+    }
+    let img = image::RgbImage::from_raw(w, h, buf).context("plot buffer of the wrong size")?;
+    let mut png = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut png, image::ImageFormat::Png)
+        .with_context(|| format!("encoding {}", path.display()))?;
+    scanbench_detectors::nn::write_atomic(path, png.get_ref())
+        .with_context(|| format!("writing {}", path.display()))
+}

@@ -306,17 +306,16 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("{}.png", scene.name)));
     let v = View { x_min: scene.bounds.min.x, y_max: scene.bounds.max.y, s, left: margin, top };
     let height_m = setup.lidar.config().height_m;
-    {
-        let area = BitMapBackend::new(&out, (width.max(1100), height)).into_drawing_area();
+    crate::font::render_png(&out, (width.max(1100), height), |area| {
         area.fill(&WHITE)?;
-        draw_scene(&area, &v, &scene, height_m, true)?;
+        draw_scene(area, &v, &scene, height_m, true)?;
         let cfg = setup.lidar.config().clone();
         let mut title =
             format!("{}: {:.1} m × {:.1} m, scan plane at {:.2} m", scene.name, w_m, h_m, height_m);
         if !args.no_scan {
             let (scan, truth) = setup.scan(args.setup.caster, args.setup.seed, 0.0);
-            draw_beams(&area, &v, &scan, &truth, &setup.sensor_in_world, cfg.range_max_m, 2)?;
-            draw_robot(&area, &v, &setup.robot_in_world, 0.25, RGBColor(40, 40, 200), true)?;
+            draw_beams(area, &v, &scan, &truth, &setup.sensor_in_world, cfg.range_max_m, 2)?;
+            draw_robot(area, &v, &setup.robot_in_world, 0.25, RGBColor(40, 40, 200), true)?;
             let noise = if args.setup.no_noise {
                 "no noise".to_string()
             } else {
@@ -336,9 +335,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             (margin + s.round() as i32 + 6, y - 9),
             (FONT, 15.0).into_font().color(&BLACK),
         ))?;
-        legend(&area, margin + s.round() as i32 + 50, y + 16)?;
-        area.present().with_context(|| format!("writing {}", out.display()))?;
-    }
+        legend(area, margin + s.round() as i32 + 50, y + 16)?;
+        Ok(())
+    })?;
     println!("wrote {} ({} × {} px, {:.0} px/m)", out.display(), width.max(1100), height, s);
     Ok(())
 }

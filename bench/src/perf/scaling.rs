@@ -3,8 +3,8 @@
 //! per-call wall time; the growth is read from the log-log slope between the smallest and the
 //! largest size.
 
-use crate::experiment::petra_bootstrap::report::{csv_of, png_atomic, write_atomic};
-use crate::font::{FONT, draw_legend, ensure_font};
+use crate::experiment::petra_bootstrap::report::{csv_of, write_atomic};
+use crate::font::{FONT, draw_legend, ensure_font, render_png};
 use plotters::prelude::*;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use scanbench_detectors::pallet::{PalletTracker, PxBox, ScoredBox, TrackerConfig};
@@ -211,7 +211,7 @@ pub fn write(rows: &[ScalingRow], out: &Path, header: &str) -> anyhow::Result<()
         }
         v
     });
-    png_atomic(&out.join("scaling.png"), |tmp| plot(rows, &dims, tmp))?;
+    plot(rows, &dims, &out.join("scaling.png"))?;
     let mut s = String::new();
     let _ = writeln!(s, "# Scaling (`scanbench perf scaling`)\n\n{header}\n");
     let _ = writeln!(s, "![scaling](scaling.png)\n");
@@ -242,39 +242,45 @@ pub fn write(rows: &[ScalingRow], out: &Path, header: &str) -> anyhow::Result<()
 
 fn plot(rows: &[ScalingRow], dims: &[String], file: &Path) -> anyhow::Result<()> {
     ensure_font();
-    let root = BitMapBackend::new(file, (720, 440)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (xmax, ymin, ymax) = rows.iter().fold((1.0f64, f64::INFINITY, 0.0f64), |(x, lo, hi), r| {
-        (x.max(r.n as f64), lo.min(r.median_us), hi.max(r.median_us))
-    });
-    let mut chart = ChartBuilder::on(&root)
-        .caption("Cost per call against size (log-log)", (FONT, 18))
-        .margin(10)
-        .x_label_area_size(35)
-        .y_label_area_size(60)
-        .build_cartesian_2d(
-            (1.0..xmax * 1.5).log_scale(),
-            ((ymin * 0.7).max(1e-3)..ymax * 1.5).log_scale(),
-        )?;
-    chart
-        .configure_mesh()
-        .x_desc("n")
-        .y_desc("median µs per call")
-        .label_style((FONT, 12))
-        .draw()?;
-    for (k, d) in dims.iter().enumerate() {
-        let colour = Palette99::pick(k).to_rgba();
-        let pts: Vec<(f64, f64)> =
-            rows.iter().filter(|r| &r.dimension == d).map(|r| (r.n as f64, r.median_us)).collect();
+    render_png(file, (720, 440), |root| {
+        root.fill(&WHITE)?;
+        let (xmax, ymin, ymax) =
+            rows.iter().fold((1.0f64, f64::INFINITY, 0.0f64), |(x, lo, hi), r| {
+                (x.max(r.n as f64), lo.min(r.median_us), hi.max(r.median_us))
+            });
+        let mut chart = ChartBuilder::on(root)
+            .caption("Cost per call against size (log-log)", (FONT, 18))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(60)
+            .build_cartesian_2d(
+                (1.0..xmax * 1.5).log_scale(),
+                ((ymin * 0.7).max(1e-3)..ymax * 1.5).log_scale(),
+            )?;
         chart
-            .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))?
-            .label(d.clone())
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2)));
-        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))?;
-    }
-    draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
-    root.present()?;
-    Ok(())
+            .configure_mesh()
+            .x_desc("n")
+            .y_desc("median µs per call")
+            .label_style((FONT, 12))
+            .draw()?;
+        for (k, d) in dims.iter().enumerate() {
+            let colour = Palette99::pick(k).to_rgba();
+            let pts: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| &r.dimension == d)
+                .map(|r| (r.n as f64, r.median_us))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))?
+                .label(d.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2))
+                });
+            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))?;
+        }
+        draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
+        Ok(())
+    })
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 use super::error::{Result, ScoreError};
 use super::petra::PetraReport;
 use super::pr::PrCurve;
-use crate::font::{FONT, draw_legend, ensure_font};
+use crate::font::{FONT, draw_legend, ensure_font, render_png};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -29,79 +29,83 @@ pub fn petra_recordings_png(report: &PetraReport, title: &str, path: &Path) -> R
             as f64
             + 0.5;
     let width = (120 + 48 * n as u32).max(480);
-    let root = BitMapBackend::new(path, (width, 420)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, (FONT, 20))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(0.0..n as f64, 0.0..y_max)
-        .map_err(|e| plot_err(path, e))?;
-    let names: Vec<String> = report.recordings.iter().map(|r| r.name.clone()).collect();
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_labels(n)
-        .x_label_formatter(&|x| {
-            let i = x.floor() as usize;
-            names.get(i).cloned().unwrap_or_default()
-        })
-        .x_label_style((FONT, 12))
-        .y_label_style((FONT, 12))
-        .y_desc("people")
-        .draw()
-        .map_err(|e| plot_err(path, e))?;
-    for (s, (label, colour)) in BAR_SERIES.iter().enumerate() {
-        let bars = report.recordings.iter().enumerate().map(|(i, r)| {
-            let v = [r.present, r.correct, r.not_detected, r.wrong][s] as f64;
-            let x0 = i as f64 + 0.1 + 0.2 * s as f64;
-            Rectangle::new([(x0, 0.0), (x0 + 0.2, v)], colour.filled())
-        });
+    render_png(path, (width, 420), |root| {
+        root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, (FONT, 20))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(0.0..n as f64, 0.0..y_max)
+            .map_err(|e| plot_err(path, e))?;
+        let names: Vec<String> = report.recordings.iter().map(|r| r.name.clone()).collect();
         chart
-            .draw_series(bars)
-            .map_err(|e| plot_err(path, e))?
-            .label(*label)
-            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled()));
-    }
-    draw_legend(&mut chart, SeriesLabelPosition::MiddleRight).map_err(|e| plot_err(path, e))?;
-    root.present().map_err(|e| plot_err(path, e))
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(n)
+            .x_label_formatter(&|x| {
+                let i = x.floor() as usize;
+                names.get(i).cloned().unwrap_or_default()
+            })
+            .x_label_style((FONT, 12))
+            .y_label_style((FONT, 12))
+            .y_desc("people")
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
+        for (s, (label, colour)) in BAR_SERIES.iter().enumerate() {
+            let bars = report.recordings.iter().enumerate().map(|(i, r)| {
+                let v = [r.present, r.correct, r.not_detected, r.wrong][s] as f64;
+                let x0 = i as f64 + 0.1 + 0.2 * s as f64;
+                Rectangle::new([(x0, 0.0), (x0 + 0.2, v)], colour.filled())
+            });
+            chart.draw_series(bars).map_err(|e| plot_err(path, e))?.label(*label).legend(
+                move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled()),
+            );
+        }
+        draw_legend(&mut chart, SeriesLabelPosition::MiddleRight).map_err(|e| plot_err(path, e))?;
+        Ok(())
+    })
+    .map_err(|e| plot_err(path, format!("{e:#}")))
 }
 
 /// Precision (y) against recall (x) for each named curve.
 pub fn pr_curves_png(curves: &[(&str, &PrCurve)], title: &str, path: &Path) -> Result<()> {
     ensure_font();
-    let root = BitMapBackend::new(path, (560, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, (FONT, 20))
-        .margin(10)
-        .x_label_area_size(36)
-        .y_label_area_size(44)
-        .build_cartesian_2d(0.0..1.0, 0.0..1.02)
-        .map_err(|e| plot_err(path, e))?;
-    chart
-        .configure_mesh()
-        .x_desc("recall")
-        .y_desc("precision")
-        .label_style((FONT, 12))
-        .draw()
-        .map_err(|e| plot_err(path, e))?;
-    for (k, (name, curve)) in curves.iter().enumerate() {
-        let colour = Palette99::pick(k).to_rgba();
-        let mut pts: Vec<(f64, f64)> = Vec::with_capacity(curve.points.len() + 1);
-        if let Some(first) = curve.points.first() {
-            pts.push((0.0, first.precision));
-        }
-        pts.extend(curve.points.iter().map(|p| (p.recall, p.precision)));
+    render_png(path, (560, 480), |root| {
+        root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, (FONT, 20))
+            .margin(10)
+            .x_label_area_size(36)
+            .y_label_area_size(44)
+            .build_cartesian_2d(0.0..1.0, 0.0..1.02)
+            .map_err(|e| plot_err(path, e))?;
         chart
-            .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
-            .map_err(|e| plot_err(path, e))?
-            .label(*name)
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2)));
-    }
-    draw_legend(&mut chart, SeriesLabelPosition::LowerLeft).map_err(|e| plot_err(path, e))?;
-    root.present().map_err(|e| plot_err(path, e))
+            .configure_mesh()
+            .x_desc("recall")
+            .y_desc("precision")
+            .label_style((FONT, 12))
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
+        for (k, (name, curve)) in curves.iter().enumerate() {
+            let colour = Palette99::pick(k).to_rgba();
+            let mut pts: Vec<(f64, f64)> = Vec::with_capacity(curve.points.len() + 1);
+            if let Some(first) = curve.points.first() {
+                pts.push((0.0, first.precision));
+            }
+            pts.extend(curve.points.iter().map(|p| (p.recall, p.precision)));
+            chart
+                .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
+                .map_err(|e| plot_err(path, e))?
+                .label(*name)
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2))
+                });
+        }
+        draw_legend(&mut chart, SeriesLabelPosition::LowerLeft).map_err(|e| plot_err(path, e))?;
+        Ok(())
+    })
+    .map_err(|e| plot_err(path, format!("{e:#}")))
 }
 
 #[cfg(test)]

@@ -8,6 +8,104 @@ use rayon::prelude::*;
 
 use super::error::{NnError, Result};
 use super::microkernel::{RowOut, Tap, WgradRow, conv_row, wgrad_row};
+
+/// Whether `s` on `g` is a fully connected layer: one output pixel whose window is the whole
+/// input.
+fn is_dense(s: &Conv2dSpec, g: Geom) -> bool {
+    g.ho == 1 && g.wo == 1 && s.kh == g.h && s.kw == g.w
+}
+
+/// Images per parallel chunk of a batched dense layer.
+fn dense_chunk(n: usize) -> usize {
+    n.div_ceil(rayon::current_num_threads().max(1)).max(1)
+}
+
+/// A fully connected layer over a batch as one output row whose slots are the images: each
+/// weight block is then loaded once per register block of images instead of once per image
+/// (the Table 5.3 head streams 9 MB of weights an image). Slot `q` of tap `t` reads pixel `t` of
+/// image `q`, taps in the per-image order, so every output has the bits of
+/// [`conv_forward_image`]'s.
+#[allow(clippy::too_many_arguments)]
+fn dense_forward_batch(
+    isa: Isa,
+    s: &Conv2dSpec,
+    g: Geom,
+    input: &[f32],
+    kernel: &[f32],
+    bias: &[f32],
+    out: &mut [f32],
+    n: usize,
+) {
+    let px = g.h * g.w;
+    let (ilen, kmat) = (px * s.cin, s.cin * s.cout);
+    let chunk = dense_chunk(n);
+    input.par_chunks(chunk * ilen).zip(out.par_chunks_mut(chunk * s.cout)).for_each(|(x, y)| {
+        let m = y.len() / s.cout;
+        let taps: Vec<Tap> = (0..px)
+            .map(|t| Tap {
+                row: x,
+                w_in: m * px,
+                cj: s.cin,
+                stride: px,
+                off: t as isize,
+                w: &kernel[t * kmat..][..kmat],
+            })
+            .collect();
+        let o = RowOut {
+            cout: s.cout,
+            nq: m,
+            ostride: 1,
+            ophase: 0,
+            bias: Some(bias),
+            relu: s.relu,
+            accumulate: false,
+        };
+        conv_row(isa, &taps, &o, y);
+    });
+}
+
+/// The input gradient of a fully connected layer over a batch, images as slots (see
+/// [`dense_forward_batch`]): pixel `t` of every image from the one tap that reaches it, as in
+/// [`conv_input_grad_image`].
+fn dense_input_grad_batch(
+    isa: Isa,
+    s: &Conv2dSpec,
+    g: Geom,
+    grad_out: &[f32],
+    kt: &[f32],
+    grad_in: &mut [f32],
+    n: usize,
+) {
+    let px = g.h * g.w;
+    let (ilen, kmat) = (px * s.cin, s.cin * s.cout);
+    let chunk = dense_chunk(n);
+    grad_out.par_chunks(chunk * s.cout).zip(grad_in.par_chunks_mut(chunk * ilen)).for_each(
+        |(gr, gi)| {
+            let m = gr.len() / s.cout;
+            for t in 0..px {
+                let tap = Tap {
+                    row: gr,
+                    w_in: m,
+                    cj: s.cout,
+                    stride: 1,
+                    off: 0,
+                    w: &kt[t * kmat..][..kmat],
+                };
+                let o = RowOut {
+                    cout: s.cin,
+                    nq: m,
+                    ostride: px,
+                    ophase: t,
+                    bias: None,
+                    relu: false,
+                    accumulate: false,
+                };
+                conv_row(isa, &[tap], &o, gi);
+            }
+        },
+    );
+}
+
 use super::simd::Isa;
 use super::tensor::Nhwc;
 
@@ -418,6 +516,10 @@ pub fn conv2d(input: &Nhwc, kernel: &[f32], bias: &[f32], s: &Conv2dSpec) -> Res
     if ilen == 0 || olen == 0 {
         return Ok(out);
     }
+    if is_dense(s, g) {
+        dense_forward_batch(isa, s, g, &input.data, kernel, bias, &mut out.data, input.n);
+        return Ok(out);
+    }
     let one = |src: &[f32], dst: &mut [f32], spans: &mut Vec<(usize, usize)>, par: bool| {
         output_spans(s, g, src, spans);
         conv_forward_image_spans(isa, s, g, src, kernel, bias, spans, &zero, dst, par);
@@ -557,6 +659,10 @@ pub fn conv2d_backward_into(
     if ilen == 0 || olen == 0 {
         return Ok(Some(grad_in));
     }
+    if is_dense(s, g) {
+        dense_input_grad_batch(isa, s, g, &masked, &kt, &mut grad_in.data, input.n);
+        return Ok(Some(grad_in));
+    }
     let per_image = |gi: &[f32], dst: &mut [f32], par: bool| {
         conv_input_grad_image(isa, s, g, gi, &kt, dst, false, par);
     };
@@ -660,5 +766,46 @@ mod span_tests {
         let mut spans = Vec::new();
         output_spans(&s, Geom { h: 6, w: 8, ho: 6, wo: 8 }, &x, &mut spans);
         assert_eq!(spans, vec![(0, 0), (3, 6), (3, 6), (3, 6), (0, 0), (0, 0)]);
+    }
+    /// A fully connected layer run with the images as one row's slots: forward and input
+    /// gradient bit-identical to the per-image kernels.
+    #[test]
+    fn batched_dense_layers_match_per_image_bits() {
+        let isa = Isa::detect();
+        for (ci, &(n, h, w, cin, cout, relu)) in
+            [(13, 5, 4, 6, 17, true), (1, 3, 3, 2, 2, false), (30, 1, 1, 40, 64, true)]
+                .iter()
+                .enumerate()
+        {
+            let s = Conv2dSpec { kh: h, kw: w, cin, cout, padding: Padding::Valid, relu };
+            let seed = 500 + 10 * ci as u64;
+            let x = Nhwc::from_vec(n, h, w, cin, rand_vec(n * h * w * cin, seed));
+            let kernel = rand_vec(s.kernel_len(), seed + 1);
+            let bias = rand_vec(cout, seed + 2);
+            let g = Geom { h, w, ho: 1, wo: 1 };
+            let fast = conv2d(&x, &kernel, &bias, &s).unwrap();
+            let mut per = vec![0.0f32; n * cout];
+            let ilen = h * w * cin;
+            for (src, dst) in x.data.chunks_exact(ilen).zip(per.chunks_exact_mut(cout)) {
+                conv_forward_image(isa, &s, g, src, &kernel, &bias, dst, false);
+            }
+            assert_eq!(bits(&fast.data), bits(&per), "forward, case {ci}");
+
+            let gout = Nhwc::from_vec(n, 1, 1, cout, rand_vec(n * cout, seed + 3));
+            let (mut dk, mut db) = (vec![0.0f32; kernel.len()], vec![0.0f32; cout]);
+            let grads = Conv2dGrads { kernel: &mut dk, bias: &mut db, input: true };
+            let gin = conv2d_backward_into(&x, &kernel, &s, &fast, &gout, grads).unwrap().unwrap();
+            let mut masked = gout.data.clone();
+            if relu {
+                relu_mask(&fast.data, &gout.data, &mut masked);
+            }
+            let mut kt = Vec::new();
+            transpose_kernel(h, w, cin, cout, &kernel, &mut kt);
+            let mut gin_ref = vec![0.0f32; n * ilen];
+            for (gi, dst) in masked.chunks_exact(cout).zip(gin_ref.chunks_exact_mut(ilen)) {
+                conv_input_grad_image(isa, &s, g, gi, &kt, dst, false, false);
+            }
+            assert_eq!(bits(&gin.data), bits(&gin_ref), "input gradient, case {ci}");
+        }
     }
 }

@@ -4,8 +4,8 @@ use super::Headline;
 use super::preset::PresetConfig;
 use super::tracking::{TrackPoint, TrackingOutcome};
 use super::train::{EpochRow, FoldRow, SampleCounts};
-use crate::experiment::petra_bootstrap::report::{csv_of, png_atomic, write_atomic};
-use crate::font::{FONT, draw_legend, ensure_font};
+use crate::experiment::petra_bootstrap::report::{csv_of, write_atomic};
+use crate::font::{FONT, draw_legend, ensure_font, render_png};
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -67,7 +67,7 @@ pub fn write(i: &Inputs) -> anyhow::Result<()> {
     for p in &i.tracking.paths {
         let name = format!("tracks_{}.png", p.path);
         let pts: Vec<&TrackPoint> = i.tracking.points.iter().filter(|t| t.path == p.path).collect();
-        png_atomic(&out.join(&name), |tmp| tracks_png(&p.path, &pts, p.frames, tmp))?;
+        tracks_png(&p.path, &pts, p.frames, &out.join(&name))?;
         plots.push(name);
     }
     write_atomic(&out.join("report.md"), markdown(i, &plots).as_bytes())
@@ -75,58 +75,58 @@ pub fn write(i: &Inputs) -> anyhow::Result<()> {
 
 fn tracks_png(path: &str, pts: &[&TrackPoint], frames: usize, file: &Path) -> anyhow::Result<()> {
     ensure_font();
-    let root = BitMapBackend::new(file, (640, 360)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(format!("{path}: tracks over frames (lateral position)"), (FONT, 16))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(45)
-        .build_cartesian_2d(0.0..(frames.max(1) as f64 + 1.0), -3.0..3.0)?;
-    chart
-        .configure_mesh()
-        .x_desc("frame")
-        .y_desc("lateral y (m, left +)")
-        .label_style((FONT, 12))
-        .draw()?;
-    let truth_ids: std::collections::BTreeSet<u32> =
-        pts.iter().filter(|p| p.track == 0).map(|p| p.pallet).collect();
-    for (k, id) in truth_ids.iter().enumerate() {
-        let line: Vec<(f64, f64)> = pts
-            .iter()
-            .filter(|p| p.track == 0 && p.pallet == *id)
-            .map(|p| (p.frame as f64, p.y_m))
-            .collect();
-        let colour = RGBColor(60, 60, 60);
-        let s = chart.draw_series(DashedLineSeries::new(line, 6, 4, colour.stroke_width(2)))?;
-        if k == 0 {
-            s.label("truth pallet (box centre)").legend(move |(x, y)| {
-                PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2))
-            });
+    render_png(file, (640, 360), |root| {
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(format!("{path}: tracks over frames (lateral position)"), (FONT, 16))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(45)
+            .build_cartesian_2d(0.0..(frames.max(1) as f64 + 1.0), -3.0..3.0)?;
+        chart
+            .configure_mesh()
+            .x_desc("frame")
+            .y_desc("lateral y (m, left +)")
+            .label_style((FONT, 12))
+            .draw()?;
+        let truth_ids: std::collections::BTreeSet<u32> =
+            pts.iter().filter(|p| p.track == 0).map(|p| p.pallet).collect();
+        for (k, id) in truth_ids.iter().enumerate() {
+            let line: Vec<(f64, f64)> = pts
+                .iter()
+                .filter(|p| p.track == 0 && p.pallet == *id)
+                .map(|p| (p.frame as f64, p.y_m))
+                .collect();
+            let colour = RGBColor(60, 60, 60);
+            let s = chart.draw_series(DashedLineSeries::new(line, 6, 4, colour.stroke_width(2)))?;
+            if k == 0 {
+                s.label("truth pallet (box centre)").legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2))
+                });
+            }
         }
-    }
-    let ids: std::collections::BTreeSet<u64> =
-        pts.iter().filter(|p| p.track > 0).map(|p| p.track).collect();
-    for id in ids {
-        let colour = Palette99::pick(id as usize).to_rgba();
-        let track: Vec<&&TrackPoint> = pts.iter().filter(|p| p.track == id).collect();
-        chart.draw_series(LineSeries::new(
-            track.iter().map(|p| (p.frame as f64, p.y_m)),
-            colour.stroke_width(1),
-        ))?;
-        chart.draw_series(track.iter().map(|p| {
-            let style = if p.shown { colour.filled() } else { colour.stroke_width(1) };
-            Circle::new((p.frame as f64, p.y_m), 3, style)
-        }))?;
-    }
-    let hollow = RGBColor(120, 120, 120);
-    chart
-        .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
-        .label("track: filled = shown, hollow = tentative")
-        .legend(move |(x, y)| Circle::new((x + 8, y), 3, hollow.stroke_width(1)));
-    draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
-    root.present()?;
-    Ok(())
+        let ids: std::collections::BTreeSet<u64> =
+            pts.iter().filter(|p| p.track > 0).map(|p| p.track).collect();
+        for id in ids {
+            let colour = Palette99::pick(id as usize).to_rgba();
+            let track: Vec<&&TrackPoint> = pts.iter().filter(|p| p.track == id).collect();
+            chart.draw_series(LineSeries::new(
+                track.iter().map(|p| (p.frame as f64, p.y_m)),
+                colour.stroke_width(1),
+            ))?;
+            chart.draw_series(track.iter().map(|p| {
+                let style = if p.shown { colour.filled() } else { colour.stroke_width(1) };
+                Circle::new((p.frame as f64, p.y_m), 3, style)
+            }))?;
+        }
+        let hollow = RGBColor(120, 120, 120);
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+            .label("track: filled = shown, hollow = tentative")
+            .legend(move |(x, y)| Circle::new((x + 8, y), 3, hollow.stroke_width(1)));
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        Ok(())
+    })
 }
 
 fn markdown(i: &Inputs, plots: &[String]) -> String {

@@ -10,10 +10,10 @@ use super::data::{FrameData, RecordingData};
 use super::evaluate::{EvalConfig, evaluate};
 use super::labels::SparseMaps;
 use super::preset::PresetConfig;
-use super::report::{KpiRow, csv_of, fmt, png_atomic, write_atomic};
+use super::report::{KpiRow, csv_of, fmt, write_atomic};
 use super::run::cnn_detector;
 use super::train::train_cnn;
-use crate::font::{FONT, draw_legend, ensure_font};
+use crate::font::{FONT, draw_legend, ensure_font, render_png};
 use crate::label::{KioConfig, kio_labels};
 use plotters::prelude::*;
 use scanbench_detectors::petra::OccupancyConfig;
@@ -111,7 +111,7 @@ pub fn run_ablation(
         });
     }
     write_atomic(&dir.join("ablation.csv"), &csv_of(&rows)?)?;
-    png_atomic(&dir.join("ablation.png"), |p| ablation_png(&rows, p))?;
+    ablation_png(&rows, &dir.join("ablation.png"))?;
     let mut md = String::from(
         "| sweep | set | mean tag error | tags | pairs | label px share | MCC | TP | FP | AP@0.3 |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
@@ -137,43 +137,43 @@ pub fn run_ablation(
 
 fn ablation_png(rows: &[AblationRow], path: &Path) -> anyhow::Result<()> {
     ensure_font();
-    let root = BitMapBackend::new(path, (560, 380)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption("Ablation: KIO tag error vs corridor MCC", (FONT, 18))
-        .margin(10)
-        .x_label_area_size(35)
-        .y_label_area_size(45)
-        .build_cartesian_2d(-0.02..0.62, -1.0..1.0)?;
-    chart
-        .configure_mesh()
-        .x_desc("mean tag error, m")
-        .y_desc("MCC")
-        .label_style((FONT, 12))
-        .draw()?;
-    let pts: Vec<(f64, f64)> = rows
-        .iter()
-        .filter(|r| r.sweep == "tag_error")
-        .filter_map(|r| Some((r.mean_error_m, r.mcc?)))
-        .collect();
-    let blue = RGBColor(68, 114, 196);
-    chart
-        .draw_series(LineSeries::new(pts.clone(), blue.stroke_width(2)))?
-        .label("petra_v1, 2 tags")
-        .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], blue.stroke_width(2)));
-    chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, blue.filled())))?;
-    let orange = RGBColor(237, 125, 49);
-    for r in rows.iter().filter(|r| r.sweep == "tags") {
-        if let Some(m) = r.mcc {
-            let marker = if r.tags == "all" {
-                TriangleMarker::new((0.30, m), 7, orange.filled()).into_dyn()
-            } else {
-                Cross::new((0.30, m), 6, orange.stroke_width(2)).into_dyn()
-            };
-            chart.draw_series(std::iter::once(marker))?;
+    render_png(path, (560, 380), |root| {
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption("Ablation: KIO tag error vs corridor MCC", (FONT, 18))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(45)
+            .build_cartesian_2d(-0.02..0.62, -1.0..1.0)?;
+        chart
+            .configure_mesh()
+            .x_desc("mean tag error, m")
+            .y_desc("MCC")
+            .label_style((FONT, 12))
+            .draw()?;
+        let pts: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.sweep == "tag_error")
+            .filter_map(|r| Some((r.mean_error_m, r.mcc?)))
+            .collect();
+        let blue = RGBColor(68, 114, 196);
+        chart
+            .draw_series(LineSeries::new(pts.clone(), blue.stroke_width(2)))?
+            .label("petra_v1, 2 tags")
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], blue.stroke_width(2)));
+        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, blue.filled())))?;
+        let orange = RGBColor(237, 125, 49);
+        for r in rows.iter().filter(|r| r.sweep == "tags") {
+            if let Some(m) = r.mcc {
+                let marker = if r.tags == "all" {
+                    TriangleMarker::new((0.30, m), 7, orange.filled()).into_dyn()
+                } else {
+                    Cross::new((0.30, m), 6, orange.stroke_width(2)).into_dyn()
+                };
+                chart.draw_series(std::iter::once(marker))?;
+            }
         }
-    }
-    draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
-    root.present()?;
-    Ok(())
+        draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
+        Ok(())
+    })
 }

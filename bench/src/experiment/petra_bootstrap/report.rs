@@ -3,14 +3,14 @@
 
 use super::evaluate::EvalOutcome;
 use super::train::TrainedCnn;
-use crate::font::{FONT, draw_legend, ensure_font};
+use crate::font::{FONT, draw_legend, ensure_font, render_png};
 use crate::score::petra::{ConfusionMatrix, PetraKpis};
 use crate::score::plot::{petra_recordings_png, pr_curves_png};
 use anyhow::Context;
 use plotters::prelude::*;
 use serde::Serialize;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// One detector's headline numbers (a row of `kpis.csv`).
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
@@ -103,17 +103,6 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
         .with_context(|| format!("writing {}", path.display()))
 }
 
-/// Draws a PNG into a temporary file with `draw`, then renames it to `path`.
-pub fn png_atomic(
-    path: &Path,
-    draw: impl FnOnce(&Path) -> anyhow::Result<()>,
-) -> anyhow::Result<()> {
-    let name = path.file_name().context("plot path without a file name")?.to_string_lossy();
-    let tmp: PathBuf = path.with_file_name(format!(".tmp-{name}"));
-    draw(&tmp).with_context(|| format!("drawing {}", path.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
-}
-
 /// Rows read back from a CSV that [`csv_of`] wrote.
 pub fn rows_of_csv<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<Vec<T>> {
     let mut r =
@@ -172,69 +161,70 @@ pub fn training_rows(cnns: &[&TrainedCnn]) -> Vec<TrainingRow> {
 pub fn training_png(cnns: &[&TrainedCnn], path: &Path) -> anyhow::Result<()> {
     ensure_font();
     let epochs = cnns.iter().map(|c| c.history.len()).max().unwrap_or(1).max(1);
-    let root = BitMapBackend::new(path, (640, 400)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption("Training: validation loss (negative Dice) per epoch", (FONT, 18))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(50)
-        .build_cartesian_2d(1.0..epochs as f64, -1.0..0.0)?;
-    chart.configure_mesh().x_desc("epoch").y_desc("loss").label_style((FONT, 12)).draw()?;
-    for (k, c) in cnns.iter().enumerate() {
-        let colour = Palette99::pick(k).to_rgba();
-        let pts = c.history.iter().filter_map(|h| h.val_loss.map(|l| (h.epoch as f64, l)));
-        chart
-            .draw_series(LineSeries::new(pts, colour.stroke_width(2)))?
-            .label(c.name.clone())
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2)));
-    }
-    draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
-    root.present()?;
-    Ok(())
+    render_png(path, (640, 400), |root| {
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption("Training: validation loss (negative Dice) per epoch", (FONT, 18))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(50)
+            .build_cartesian_2d(1.0..epochs as f64, -1.0..0.0)?;
+        chart.configure_mesh().x_desc("epoch").y_desc("loss").label_style((FONT, 12)).draw()?;
+        for (k, c) in cnns.iter().enumerate() {
+            let colour = Palette99::pick(k).to_rgba();
+            let pts = c.history.iter().filter_map(|h| h.val_loss.map(|l| (h.epoch as f64, l)));
+            chart
+                .draw_series(LineSeries::new(pts, colour.stroke_width(2)))?
+                .label(c.name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2))
+                });
+        }
+        draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
+        Ok(())
+    })
 }
 
 /// Grouped bars of MCC, AP@0.3 and MOTA per detector.
 pub fn kpis_png(rows: &[KpiRow], path: &Path) -> anyhow::Result<()> {
     ensure_font();
     let n = rows.len().max(1);
-    let root = BitMapBackend::new(path, ((160 + 130 * n) as u32, 420)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption("Corridor evaluation: MCC, AP@0.3 m, MOTA", (FONT, 18))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(0.0..n as f64, -1.0..1.0)?;
-    let names: Vec<String> = rows.iter().map(|r| r.detector.clone()).collect();
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_labels(n)
-        .x_label_formatter(&|x| names.get(x.floor() as usize).cloned().unwrap_or_default())
-        .label_style((FONT, 11))
-        .draw()?;
-    type Getter = fn(&KpiRow) -> Option<f64>;
-    let series: [(&str, RGBColor, Getter); 3] = [
-        ("MCC", RGBColor(68, 114, 196), |r| r.mcc),
-        ("AP@0.3", RGBColor(237, 125, 49), |r| r.ap_03),
-        ("MOTA", RGBColor(112, 173, 71), |r| r.mota),
-    ];
-    for (s, (label, colour, get)) in series.iter().enumerate() {
-        let colour = *colour;
-        let bars = rows.iter().enumerate().filter_map(|(i, r)| {
-            let v = get(r)?.max(-1.0);
-            let x0 = i as f64 + 0.15 + 0.23 * s as f64;
-            Some(Rectangle::new([(x0, 0.0), (x0 + 0.23, v)], colour.filled()))
-        });
+    render_png(path, ((160 + 130 * n) as u32, 420), |root| {
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption("Corridor evaluation: MCC, AP@0.3 m, MOTA", (FONT, 18))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(0.0..n as f64, -1.0..1.0)?;
+        let names: Vec<String> = rows.iter().map(|r| r.detector.clone()).collect();
         chart
-            .draw_series(bars)?
-            .label(*label)
-            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled()));
-    }
-    draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
-    root.present()?;
-    Ok(())
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(n)
+            .x_label_formatter(&|x| names.get(x.floor() as usize).cloned().unwrap_or_default())
+            .label_style((FONT, 11))
+            .draw()?;
+        type Getter = fn(&KpiRow) -> Option<f64>;
+        let series: [(&str, RGBColor, Getter); 3] = [
+            ("MCC", RGBColor(68, 114, 196), |r| r.mcc),
+            ("AP@0.3", RGBColor(237, 125, 49), |r| r.ap_03),
+            ("MOTA", RGBColor(112, 173, 71), |r| r.mota),
+        ];
+        for (s, (label, colour, get)) in series.iter().enumerate() {
+            let colour = *colour;
+            let bars = rows.iter().enumerate().filter_map(|(i, r)| {
+                let v = get(r)?.max(-1.0);
+                let x0 = i as f64 + 0.15 + 0.23 * s as f64;
+                Some(Rectangle::new([(x0, 0.0), (x0 + 0.23, v)], colour.filled()))
+            });
+            chart.draw_series(bars)?.label(*label).legend(move |(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
+            });
+        }
+        draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
+        Ok(())
+    })
 }
 
 /// Writes the per-detector plots: Figures 4-5 style bars and the PR curves at 0.3 m.
@@ -242,7 +232,7 @@ pub fn detector_plots(dir: &Path, evals: &[EvalOutcome]) -> anyhow::Result<()> {
     for e in evals {
         let path = dir.join(format!("recordings_{}.png", file_stem(&e.name)));
         let title = format!("{}: corridor recordings (PeTra protocol)", e.name);
-        png_atomic(&path, |p| Ok(petra_recordings_png(&e.protocol, &title, p)?))?;
+        petra_recordings_png(&e.protocol, &title, &path)?;
     }
     let curves: Vec<(&str, &crate::score::PrCurve)> = evals
         .iter()
@@ -252,9 +242,7 @@ pub fn detector_plots(dir: &Path, evals: &[EvalOutcome]) -> anyhow::Result<()> {
                 .map(|a| (e.name.as_str(), &a.curve))
         })
         .collect();
-    png_atomic(&dir.join("pr_0.3m.png"), |p| {
-        Ok(pr_curves_png(&curves, "Detection precision-recall, 0.3 m", p)?)
-    })
+    Ok(pr_curves_png(&curves, "Detection precision-recall, 0.3 m", &dir.join("pr_0.3m.png"))?)
 }
 
 /// A file-name-safe form of a detector name.

@@ -6,8 +6,8 @@ use super::evaluate::{CnnDetector, EvalConfig, EvalOutcome, evaluate};
 use super::labels::{FrameRef, bootstrap_set, exact_set, kio_set};
 use super::preset::PresetConfig;
 use super::report::{
-    KpiRow, csv_of, detector_plots, fmt, kpi_table, kpis_png, png_atomic, training_png,
-    training_rows, write_atomic,
+    KpiRow, csv_of, detector_plots, fmt, kpi_table, kpis_png, training_png, training_rows,
+    write_atomic,
 };
 use super::train::{PixelScores, TrainedCnn, pixel_scores, train_cnn};
 use crate::experiment::stage::Stage;
@@ -298,8 +298,8 @@ fn write_seed(
         )?;
     }
     detector_plots(dir, evals)?;
-    png_atomic(&dir.join("training.png"), |p| training_png(cnns, p))?;
-    png_atomic(&dir.join("kpis.png"), |p| kpis_png(rows, p))?;
+    training_png(cnns, &dir.join("training.png"))?;
+    kpis_png(rows, &dir.join("kpis.png"))?;
 
     let mut md = String::new();
     let _ = writeln!(
