@@ -99,7 +99,14 @@ pub fn estimate_pose(points: &[Point2], bbox: &PxBox, img: &ImageConfig) -> Opti
     }
     let cluster: Vec<Point2> =
         near.iter().zip(&member).filter(|&(_, &m)| m).map(|(&p, _)| p).collect();
-    fit_footprint(&cluster)
+    let fit = fit_footprint(&cluster)?;
+    if fit.face_length_m <= PALLET_LONG_M + 2.0 * FACE_TOLERANCE_M {
+        return Some(fit);
+    }
+    // A face longer than any pallet's: a neighbour side by side joined the cluster. The box's
+    // own returns are then the better evidence.
+    let own: Vec<Point2> = seeds.iter().map(|&i| near[i]).collect();
+    fit_footprint(&own).or(Some(fit))
 }
 
 /// Coordinates of `pts` along `e1 = (cos θ, sin θ)` and `e2 = (−sin θ, cos θ)`.
@@ -289,6 +296,11 @@ mod tests {
     /// The S3000's returns (0.25° steps over ±95°, no noise) off the nine blocks of an EPAL
     /// pallet (the 6 cm plane cuts the blocks) whose centre and long axis are `pose`.
     fn scan_of_blocks(pose: Pose2) -> Vec<Point2> {
+        scan_of_pallets(&[pose])
+    }
+
+    /// As [`scan_of_blocks`] for several pallets (each beam keeps its nearest hit).
+    fn scan_of_pallets(poses: &[Pose2]) -> Vec<Point2> {
         let (xs, ys) = ([0.0, 0.5275, 1.055], [0.0, 0.3275, 0.7]);
         let mut blocks = Vec::new();
         for &x in &xs {
@@ -301,12 +313,14 @@ mod tests {
         for i in 0..=760 {
             let a = (-95.0 + 0.25 * f64::from(i)).to_radians();
             let d = Point2::new(a.cos(), a.sin());
-            // The ray in the pallet frame.
-            let o = pose.inverse_transform_point(Point2::default());
-            let (s, c) = pose.yaw_rad.sin_cos();
-            let dl = Point2::new(d.x * c + d.y * s, -d.x * s + d.y * c);
             let mut best = f64::INFINITY;
-            for [x0, x1, y0, y1] in &blocks {
+            for (pose, [x0, x1, y0, y1]) in
+                poses.iter().flat_map(|p| blocks.iter().map(move |b| (p, b)))
+            {
+                // The ray in the pallet frame.
+                let o = pose.inverse_transform_point(Point2::default());
+                let (s, c) = pose.yaw_rad.sin_cos();
+                let dl = Point2::new(d.x * c + d.y * s, -d.x * s + d.y * c);
                 let (tx0, tx1) = ((x0 - o.x) / dl.x, (x1 - o.x) / dl.x);
                 let (ty0, ty1) = ((y0 - o.y) / dl.y, (y1 - o.y) / dl.y);
                 let t_in = tx0.min(tx1).max(ty0.min(ty1));
@@ -373,5 +387,21 @@ mod tests {
         let pos = ((est.pose.x_m - 3.0).powi(2) + (est.pose.y_m - 0.1).powi(2)).sqrt();
         assert!(pos < 0.03 && est.pose.yaw_rad.sin().abs() > 0.999, "{est:?}");
         assert!(fit_footprint(&corner).is_some_and(|c| (c.pose.y_m - 0.1).abs() > 0.1));
+    }
+    /// Two pallets side by side, 10 cm apart, the robot close: the grown cluster takes in
+    /// both, its face is longer than a pallet's, and the box's own returns decide.
+    #[test]
+    fn a_neighbour_side_by_side_does_not_merge() {
+        let img = ImageConfig::thesis();
+        let (a, b) = (
+            Pose2::new(1.2, -0.65, f64::to_radians(90.0)),
+            Pose2::new(1.2, 0.65, f64::to_radians(90.0)),
+        );
+        let pts = scan_of_pallets(&[a, b]);
+        let own: Vec<Point2> = pts.iter().copied().filter(|p| p.y < -0.04).collect();
+        let bbox = PxBox::around_cells(own.iter().map(|&p| img.to_px(p)), 2.0).unwrap();
+        let est = estimate_pose(&pts, &bbox, &img).unwrap();
+        let pos = ((est.pose.x_m - a.x_m).powi(2) + (est.pose.y_m - a.y_m).powi(2)).sqrt();
+        assert!(pos < 0.03 && est.pose.yaw_rad.sin().abs() > 0.999, "{est:?}");
     }
 }
