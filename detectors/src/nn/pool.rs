@@ -4,6 +4,8 @@
 //! (TensorFlow's choice for ties); it is never scaled by `1/k²` (candle 0.11's max-pool
 //! backward is). Overlapping windows (stride < k, e.g. 3×3 stride 1) add their gradients.
 
+use rayon::prelude::*;
+
 use super::error::{NnError, Result};
 use super::tensor::Nhwc;
 
@@ -105,16 +107,13 @@ pub fn max_pool(input: &Nhwc, s: PoolSpec) -> Result<Nhwc> {
     let (ho, wo) = out_dims(s, input)?;
     let mut out = Nhwc::zeros(input.n, ho, wo, input.c);
     let (il, ol) = (input.h * input.w * input.c, ho * wo * input.c);
-    for n in 0..input.n {
-        max_pool_image(
-            s,
-            input.h,
-            input.w,
-            input.c,
-            &input.data[n * il..][..il],
-            &mut out.data[n * ol..][..ol],
-        );
+    if il == 0 || ol == 0 {
+        return Ok(out);
     }
+    // Images in parallel: each is computed alone, so the bits do not depend on the threads.
+    input.data.par_chunks_exact(il).zip(out.data.par_chunks_exact_mut(ol)).for_each(|(x, y)| {
+        max_pool_image(s, input.h, input.w, input.c, x, y);
+    });
     Ok(out)
 }
 
@@ -135,17 +134,12 @@ pub fn max_pool_backward(
     }
     let mut grad_in = Nhwc::zeros(input.n, input.h, input.w, input.c);
     let (il, ol) = (input.h * input.w * input.c, ho * wo * input.c);
-    for n in 0..input.n {
-        max_pool_backward_image(
-            s,
-            input.h,
-            input.w,
-            input.c,
-            &input.data[n * il..][..il],
-            &output.data[n * ol..][..ol],
-            &grad_out.data[n * ol..][..ol],
-            &mut grad_in.data[n * il..][..il],
-        );
+    if il == 0 || ol == 0 {
+        return Ok(grad_in);
     }
+    let outs = output.data.par_chunks_exact(ol).zip(grad_out.data.par_chunks_exact(ol));
+    input.data.par_chunks_exact(il).zip(outs).zip(grad_in.data.par_chunks_exact_mut(il)).for_each(
+        |((x, (y, g)), gi)| max_pool_backward_image(s, input.h, input.w, input.c, x, y, g, gi),
+    );
     Ok(grad_in)
 }
