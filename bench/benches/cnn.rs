@@ -145,10 +145,11 @@ fn fast_train_step(net: &mut UNet, x: &Nhwc, t: &Nhwc, grad: &mut Nhwc) -> f64 {
 pub(crate) fn median_ns(id: &str) -> Option<f64> {
     // `cargo bench` runs this binary from the package folder; its target folder is the one
     // holding the binary (`<target>/release/deps/suite-*`) unless CARGO_TARGET_DIR says.
-    let root = std::env::var_os("CARGO_TARGET_DIR").map(std::path::PathBuf::from).or_else(|| {
-        let exe = std::env::current_exe().ok()?;
-        exe.ancestors().nth(3).map(std::path::Path::to_path_buf)
-    })?;
+    let root =
+        std::env::var_os("CARGO_TARGET_DIR").map(std::path::PathBuf::from).or_else(|| {
+            let exe = std::env::current_exe().ok()?;
+            exe.ancestors().nth(3).map(std::path::Path::to_path_buf)
+        })?;
     let path = root.join("criterion").join(id).join("new").join("estimates.json");
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
     v["median"]["point_estimate"].as_f64()
