@@ -47,6 +47,9 @@ pub fn tolerance_of(kpi: &str) -> f64 {
         "confirmed_share" => 0.12,
         "mean_confirm_frame" => 1.0,
         "false_tracks" => 4.0,
+        // Mean over 9 pallets of ~2 cm: one pallet's pose going wrong by 20 cm or more moves it
+        // by over 2 cm.
+        "pose_err_confirm_cm" => 2.0,
         _ => 0.05,
     }
 }
@@ -77,6 +80,7 @@ pub fn pallet_kpis(h: &pallets::Headline) -> BTreeMap<String, Option<f64>> {
         ("pallets.confirmed_share".to_string(), Some(h.confirmed_share)),
         ("pallets.mean_confirm_frame".to_string(), h.mean_confirm_frame),
         ("pallets.false_tracks".to_string(), Some(h.false_tracks as f64)),
+        ("pallets.pose_err_confirm_cm".to_string(), h.mean_pos_err_confirm_cm),
     ])
 }
 
@@ -162,7 +166,7 @@ pub fn baseline_of(seed: u64, measured: &BTreeMap<String, Option<f64>>) -> Basel
                 one of the 25 recordings changing its outcome), AP@0.3 and IDF1 0.05, false \
                 positives 3; pallets: detector AP@0.5 0.10 (36 held-out scans), k-fold accuracy \
                 0.05, confirmed share 0.12 (one of 9 pallets), mean confirmation frame 1, false \
-                tracks 4."
+                tracks 4, mean pose error at confirmation 2 cm (one pallet 20 cm off)."
             .into(),
         seed,
         kpis,

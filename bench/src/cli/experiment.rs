@@ -203,6 +203,11 @@ fn run_pallets(a: PalletsArgs) -> anyhow::Result<()> {
     println!("  mean confirm frame    {}", petra_bootstrap_fmt(h.mean_confirm_frame));
     println!("  false tracks          {}", h.false_tracks);
     println!(
+        "  pose error at confirm {} cm, {} deg",
+        petra_bootstrap_fmt(h.mean_pos_err_confirm_cm),
+        petra_bootstrap_fmt(h.mean_yaw_err_confirm_deg)
+    );
+    println!(
         "  pose error at end     {} cm, {} deg",
         petra_bootstrap_fmt(h.mean_pos_err_end_cm),
         petra_bootstrap_fmt(h.mean_yaw_err_end_deg)

@@ -59,6 +59,10 @@ pub struct Headline {
     pub mean_confirm_frame: Option<f64>,
     /// False tracks over all paths.
     pub false_tracks: usize,
+    /// Mean position error when each pallet's track is confirmed, cm (the docking decision).
+    pub mean_pos_err_confirm_cm: Option<f64>,
+    /// Mean yaw error at confirmation, degrees.
+    pub mean_yaw_err_confirm_deg: Option<f64>,
     /// Mean position error at the end of each followed pallet's path, cm.
     pub mean_pos_err_end_cm: Option<f64>,
     /// Mean yaw error at the end, degrees.
@@ -169,6 +173,10 @@ pub fn run(opts: &Options) -> anyhow::Result<Outcome> {
         confirmed_share: confirmed.len() as f64 / n_pallets.max(1) as f64,
         mean_confirm_frame: mean(confirmed.iter().map(|&f| f as f64)),
         false_tracks: tracking.paths.iter().map(|p| p.false_tracks).sum(),
+        mean_pos_err_confirm_cm: mean(tracking.pallets.iter().filter_map(|p| p.pos_err_confirm_cm)),
+        mean_yaw_err_confirm_deg: mean(
+            tracking.pallets.iter().filter_map(|p| p.yaw_err_confirm_deg),
+        ),
         mean_pos_err_end_cm: mean(tracking.pallets.iter().filter_map(|p| p.pos_err_end_cm)),
         mean_yaw_err_end_deg: mean(tracking.pallets.iter().filter_map(|p| p.yaw_err_end_deg)),
     };

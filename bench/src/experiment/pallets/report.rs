@@ -172,6 +172,12 @@ fn markdown(i: &Inputs, plots: &[String]) -> String {
     let _ = writeln!(s, "| false tracks (all paths) | {} | — |", h.false_tracks);
     let _ = writeln!(
         s,
+        "| pose error at confirmation, position / yaw (mod 180°) | {} cm / {}° | (future work) |",
+        opt(h.mean_pos_err_confirm_cm, 1),
+        opt(h.mean_yaw_err_confirm_deg, 1)
+    );
+    let _ = writeln!(
+        s,
         "| pose error at the end, position | {} cm | (future work) |",
         opt(h.mean_pos_err_end_cm, 1)
     );
