@@ -23,7 +23,7 @@
 //! 4. **Branch-free chunks** of [`CHUNK`] beams: integer lane masks only, so LLVM vectorises the
 //!    kernels at the default target (checked in the generated code: `divps`/`sqrtps`; written
 //!    with `bool` selects, the same loop stayed scalar). `fast::zbuffer` runs the same source
-//!    compiled for AVX2 when the CPU has it (runtime check; no FMA, so bit-identical results).
+//!    compiled for AVX2 when the CPU has it: one runtime check per scan, everything below it inlined (no FMA, so bit-identical results).
 //! 5. **Polynomial `atan2`** (`fast::atan`) for the interval hints, padded by 50× its error.
 //! 6. **Front to back** with chunk skipping: primitives ordered (a counting sort) by a lower
 //!    bound of their distance; a chunk whose beams are all nearer than that bound is skipped,
@@ -183,7 +183,40 @@ impl Caster for FastCaster {
         max_range_m: f64,
         out: &mut Vec<CastHit>,
     ) {
-        out.clear();
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            unsafe { self.cast_avx2(sensor_in_world, beams, max_range_m, out) };
+            return;
+        }
+        self.cast_generic(sensor_in_world, beams, max_range_m, out);
+    }
+}
+
+impl FastCaster {
+    /// The whole scan compiled for AVX2: the same source as [`FastCaster::cast_generic`],
+    /// everything below it inlined. Without FMA contraction (Rust never contracts) every f32
+    /// and f64 operation rounds as in the SSE2 build, so the results are bit-identical.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn cast_avx2(
+        &mut self,
+        sensor_in_world: Pose2,
+        beams: &BeamTable,
+        max_range_m: f64,
+        out: &mut Vec<CastHit>,
+    ) {
+        self.cast_generic(sensor_in_world, beams, max_range_m, out);
+    }
+
+    #[inline(always)]
+    fn cast_generic(
+        &mut self,
+        sensor_in_world: Pose2,
+        beams: &BeamTable,
+        max_range_m: f64,
+        out: &mut Vec<CastHit>,
+    ) {
         self.beams.prepare(beams);
         if sensor_in_world.is_finite() && max_range_m > 0.0 {
             // Slack so a surface at max range is not lost to f32 rounding (grazing f32 ranges
@@ -207,6 +240,8 @@ impl Caster for FastCaster {
                 max_range_m,
                 out,
             );
+        } else {
+            out.clear();
         }
         out.resize(beams.len(), CastHit::NONE);
     }

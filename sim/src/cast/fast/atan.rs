@@ -31,6 +31,7 @@ pub(super) fn atan2(y: f32, x: f32) -> f32 {
 }
 
 /// `atan2` over whole arrays (`out[i] = atan2(y[i], x[i])`), written to vectorise.
+#[inline(always)]
 pub(super) fn atan2_all(y: &[f32], x: &[f32], out: &mut Vec<f32>) {
     out.clear();
     out.extend(y.iter().zip(x).map(|(&y, &x)| atan2(y, x)));

@@ -48,6 +48,7 @@ impl BeamCache {
     }
 
     /// Makes the cache describe `beams` (cheap when it already does: a bitwise comparison).
+    #[inline(always)]
     pub fn prepare(&mut self, beams: &BeamTable) {
         let n = beams.cos.len().min(beams.sin.len());
         let (cos, sin) = (&beams.cos[..n], &beams.sin[..n]);
@@ -110,6 +111,7 @@ impl BeamCache {
     /// first beam: `[x0, x1]` with `0 <= x0 < turn` ([`BeamSpans::turn`]), so the beams it
     /// holds are those with index in `[x0, x1]` or `[x0 - turn, x1 - turn]`. `[-inf, +inf]`
     /// (every beam) for an irregular table or an interval that is not finite. Branch-free.
+    #[inline(always)]
     pub fn beam_spans(
         &self,
         lo_rad: &[f32],
@@ -185,6 +187,7 @@ fn ceil_nonneg(x: f32) -> i32 {
 
 /// Bitwise equality of two f64 slices, without early exit (four lanes at a time, so it
 /// vectorises).
+#[inline(always)]
 fn same_bits(a: &[f64], b: &[f64]) -> bool {
     if a.len() != b.len() {
         return false;

@@ -138,6 +138,7 @@ impl Frame {
 
     /// Prepares everything for one scan from `sensor_in_world` (finite) up to `max_range_m`
     /// (positive, possibly infinite).
+    #[inline(always)]
     pub fn build(
         &mut self,
         segs: &SceneSegments,
@@ -159,6 +160,7 @@ impl Frame {
     /// segments to keep if the sensor is outside every closed shape, and whether it is inside
     /// one after all (non-zero winding number: signed crossings of the world +x ray from the
     /// sensor, half-open in y so a shared corner counts once). Masks only: vectorises.
+    #[inline(always)]
     fn measure_segments(&mut self, segs: &SceneSegments, pose: Pose2, max_range_m: f64) -> bool {
         let n = segs.ax.len();
         let (px, py) = (pose.x_m, pose.y_m);
@@ -191,6 +193,7 @@ impl Frame {
 
     /// Keeps segments within range, not edge-on, and front-facing (two-sided ones either way;
     /// back faces too when the sensor is inside a closed shape). Branch-free compaction.
+    #[inline(always)]
     fn keep_segments(&mut self, segs: &SceneSegments, max_range_m: f64, inside: bool) {
         let n = self.cross.len();
         let max_range2 = max_range_m * max_range_m;
@@ -212,6 +215,7 @@ impl Frame {
     }
 
     /// Sensor-frame lanes and distance bounds of the kept segments.
+    #[inline(always)]
     fn visible_segments(&mut self, segs: &SceneSegments, pose: Pose2) {
         let (s, c) = pose.yaw_rad.sin_cos();
         let (px, py) = (pose.x_m, pose.y_m);
@@ -242,6 +246,7 @@ impl Frame {
         }
     }
 
+    #[inline(always)]
     fn cull_discs(&mut self, discs: &SceneDiscs, pose: Pose2, max_range_m: f64) {
         self.discs.clear();
         self.disc_x.clear();
@@ -280,6 +285,7 @@ impl Frame {
     }
 
     /// Beam spans from the polynomial `atan2`, then the work list in front-to-back order.
+    #[inline(always)]
     fn schedule(&mut self, beams: &BeamCache) {
         // Angular interval of every primitive: segments from their endpoints (b is
         // counter-clockwise of a), discs from the centre ± the half-angle they subtend.
@@ -325,6 +331,7 @@ impl Frame {
     /// Orders the work list by distance bound: a counting sort on [`BUCKETS`] buckets up to
     /// the farthest bound (scene order inside a bucket). Exactness never depends on the order,
     /// only how many chunks are skipped.
+    #[inline(always)]
     fn sort_work(&mut self) {
         let mut start = [0u32; BUCKETS + 1];
         for w in &self.work {

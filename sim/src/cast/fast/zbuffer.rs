@@ -18,13 +18,16 @@ pub(super) struct ZBuffer {
     chunks: Vec<Depth>,
     /// Largest depth per chunk.
     chunk_max: Vec<f32>,
-    /// Owners flattened, for the final pass.
+    /// Owners flattened, ranges and incidences, for the final pass.
     owners: Vec<u32>,
+    range: Vec<f64>,
+    incidence: Vec<f32>,
 }
 
 impl ZBuffer {
     /// Resets the buffer for `beams` with every lane at `init_m` (padding lanes at 0, so they
     /// never block chunk skipping; their zero direction never hits).
+    #[inline(always)]
     pub fn reset(&mut self, beams: &BeamCache, init_m: f32) {
         self.chunks.clear();
         self.chunks
@@ -39,24 +42,11 @@ impl ZBuffer {
 }
 
 /// Every work item against the chunks it spans, front to back, skipping chunks (and whole
-/// items) already nearer than the item's distance bound. Uses AVX2 when the CPU has it: the
-/// same source compiled for 8-lane registers; without FMA contraction the f32 arithmetic, and
-/// so the result, is bit-identical to the SSE2 build.
+/// items) already nearer than the item's distance bound. Inlined into the caster's AVX2 or
+/// generic build (see [`super::FastCaster`]).
+#[inline(always)]
 pub(super) fn fill(beams: &BeamCache, frame: &Frame, zb: &mut ZBuffer) {
-    let (z, chunk_max) = (&mut zb.chunks[..], &mut zb.chunk_max[..]);
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        unsafe { fill_avx2(beams, frame, z, chunk_max) };
-        return;
-    }
-    fill_generic(beams, frame, z, chunk_max);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn fill_avx2(beams: &BeamCache, frame: &Frame, z: &mut [Depth], chunk_max: &mut [f32]) {
-    fill_generic(beams, frame, z, chunk_max);
+    fill_generic(beams, frame, &mut zb.chunks[..], &mut zb.chunk_max[..]);
 }
 
 #[inline(always)]
@@ -91,7 +81,9 @@ fn fill_generic(beams: &BeamCache, frame: &Frame, z: &mut [Depth], chunk_max: &m
 
 /// The final pass: each beam's winner, range and incidence recomputed in f64 from the
 /// world-frame geometry. Beams come in runs with the same winner, so each run looks its
-/// primitive up once; `out` ends with one hit per beam.
+/// primitive up once, computes its ranges and incidences in a vectorisable loop into scratch,
+/// then writes its hits; `out` ends with one hit per beam, each written once.
+#[inline(always)]
 pub(super) fn resolve(
     beams: &BeamCache,
     frame: &Frame,
@@ -102,45 +94,81 @@ pub(super) fn resolve(
     out: &mut Vec<CastHit>,
 ) {
     let n = beams.len();
-    let sin_cos = pose.yaw_rad.sin_cos();
     zb.owners.clear();
     for chunk in &zb.chunks {
         zb.owners.extend_from_slice(&chunk.owner);
     }
-    let owners = &zb.owners[..n];
-    out.clear();
+    zb.range.resize(n, 0.0);
+    zb.incidence.resize(n, 0.0);
     out.resize(n, CastHit::NONE);
+    let job = Job { beams, frame, segments, sin_cos: pose.yaw_rad.sin_cos(), max_range_m };
+    let (owners, range, incidence) = (&zb.owners[..n], &mut zb.range[..n], &mut zb.incidence[..n]);
+    resolve_generic(&job, owners, range, incidence, &mut out[..n]);
+}
+
+/// What [`resolve`] reads.
+struct Job<'a> {
+    beams: &'a BeamCache,
+    frame: &'a Frame,
+    segments: &'a SceneSegments,
+    sin_cos: (f64, f64),
+    max_range_m: f64,
+}
+
+#[inline(always)]
+fn resolve_generic(
+    job: &Job<'_>,
+    owners: &[u32],
+    range: &mut [f64],
+    incidence: &mut [f32],
+    out: &mut [CastHit],
+) {
+    let n = owners.len();
+    let max_range_m = job.max_range_m;
     let mut start = 0;
     while start < n {
         let owner = owners[start];
         let len = owners[start..].iter().position(|&o| o != owner).unwrap_or(n - start);
         let run = start..start + len;
         start += len;
-        let Some(winner) = frame.resolve(owner, segments, sin_cos) else { continue };
-        let hits = out[run.clone()].iter_mut();
-        let dirs = beams.cos64[run.clone()].iter().zip(&beams.sin64[run]);
-        match winner {
+        let Some(winner) = job.frame.resolve(owner, job.segments, job.sin_cos) else {
+            out[run].fill(CastHit::NONE);
+            continue;
+        };
+        let (cos, sin) = (&job.beams.cos64[run.clone()], &job.beams.sin64[run.clone()]);
+        let (r, inc) = (&mut range[run.clone()], &mut incidence[run.clone()]);
+        let template = match winner {
             Resolve::Segment { num, ex, ey, inv_len, template } => {
-                for (hit, (&c, &s)) in hits.zip(dirs) {
-                    let den = c * ey - s * ex;
-                    let range_m = num / den;
-                    if range_m > 0.0 && range_m <= max_range_m {
-                        let incidence_cos = (den.abs() * inv_len).min(1.0) as f32;
-                        *hit = CastHit { range_m, incidence_cos, ..template };
-                    }
+                for j in 0..len {
+                    let den = cos[j] * ey - sin[j] * ex;
+                    r[j] = num / den;
+                    inc[j] = (den.abs() * inv_len).min(1.0) as f32;
                 }
+                template
             }
-            Resolve::Disc { cx, cy, r, inv_r, template } => {
-                for (hit, (&c, &s)) in hits.zip(dirs) {
-                    let proj = c * cx + s * cy;
-                    let perp = (c * cy - s * cx).abs();
-                    let h = ((r - perp) * (r + perp)).max(0.0).sqrt();
+            Resolve::Disc { cx, cy, r: radius, inv_r, template } => {
+                for j in 0..len {
+                    let proj = cos[j] * cx + sin[j] * cy;
+                    let perp = (cos[j] * cy - sin[j] * cx).abs();
+                    let h = ((radius - perp) * (radius + perp)).max(0.0).sqrt();
                     let near = proj - h;
-                    let range_m = if near > 0.0 { near } else { proj + h };
-                    if range_m > 0.0 && range_m <= max_range_m {
-                        let incidence_cos = (h * inv_r).min(1.0) as f32;
-                        *hit = CastHit { range_m, incidence_cos, ..template };
-                    }
+                    r[j] = if near > 0.0 { near } else { proj + h };
+                    inc[j] = (h * inv_r).min(1.0) as f32;
+                }
+                template
+            }
+        };
+        // Nearly every winner is within (0, max]: write hits unconditionally, then patch the
+        // rest (counted branch-free, so the common case has no per-beam branch).
+        let out = &mut out[run];
+        for ((hit, &range_m), &incidence_cos) in out.iter_mut().zip(&*r).zip(&*inc) {
+            *hit = CastHit { range_m, incidence_cos, ..template };
+        }
+        let outside = r.iter().fold(0u32, |k, &x| k + u32::from(!(x > 0.0) | (x > max_range_m)));
+        if outside > 0 {
+            for (hit, &range_m) in out.iter_mut().zip(&*r) {
+                if !(range_m > 0.0 && range_m <= max_range_m) {
+                    *hit = CastHit::NONE;
                 }
             }
         }
