@@ -164,8 +164,8 @@ fn resolve_generic(
         for ((hit, &range_m), &incidence_cos) in out.iter_mut().zip(&*r).zip(&*inc) {
             *hit = CastHit { range_m, incidence_cos, ..template };
         }
-        let outside = r.iter().fold(0u32, |k, &x| k + u32::from(!(x > 0.0) | (x > max_range_m)));
-        if outside > 0 {
+        let inside = r.iter().fold(0, |k, &x| k + usize::from((x > 0.0) & (x <= max_range_m)));
+        if inside < len {
             for (hit, &range_m) in out.iter_mut().zip(&*r) {
                 if !(range_m > 0.0 && range_m <= max_range_m) {
                     *hit = CastHit::NONE;
