@@ -7,7 +7,7 @@
 //! seeded poses on free floor), so no caster profits from an unchanged pose. Single-threaded.
 //! The headline case is `urg_04lx_682/leon_home_apartment_8legs/fast` (target 4 µs per scan)
 //! and `.../fast_noisy_scan` (target 10 µs); results go to `results/perf/raycast.md`. For the
-//! `_8legs` cases, `.../noise_<terms>` time [`Lidar::measure`] alone on precomputed exact hits
+//! `_8legs` cases, `.../noise_<terms>` time [`Lidar::measure_with`] alone on precomputed exact hits
 //! with all, none or one of the noise terms on, and `.../fast_scan_into_noise_off` the whole
 //! `scan_into` (cast, REP-117 limits, truth) with every term off, so the noisy scan's time can
 //! be split into cast, noise model and bookkeeping.
@@ -19,7 +19,7 @@ use scanbench_sim::cast::fast::FastCaster;
 use scanbench_sim::cast::rapier::RapierCaster;
 use scanbench_sim::cast::reference::ReferenceCaster;
 use scanbench_sim::cast::{CastHit, Caster};
-use scanbench_sim::lidar::{Lidar, LidarConfig, NoiseConfig, ScanBuffers};
+use scanbench_sim::lidar::{Lidar, LidarConfig, NoiseConfig, NoiseScratch, ScanBuffers};
 use scanbench_sim::plane::{Disc, PlanarScene};
 use scanbench_sim::scene::Scene;
 use scanbench_sim::world::World;
@@ -200,7 +200,7 @@ fn bench_noisy_scan(
     });
 }
 
-/// [`Lidar::measure`] alone on the exact hits of the case's poses (precomputed with the fast
+/// [`Lidar::measure_with`] alone on the exact hits of the case's poses (precomputed with the fast
 /// caster), with the preset's noise terms all on, all off, or one at a time; and the whole
 /// [`Lidar::scan_into`] with every term off.
 fn bench_noise_terms(
@@ -236,11 +236,13 @@ fn bench_noise_terms(
             .with_materials(&case.scene.materials);
         let mut rng = StdRng::seed_from_u64(7);
         let (mut ranges, mut intensities) = (Vec::new(), Vec::new());
+        let mut scratch = NoiseScratch::default();
         let mut k = 0;
         g.bench_function(format!("{prefix}/{name}"), |b| {
             b.iter(|| {
                 k = (k + 1) % hits.len();
-                lidar.measure(black_box(&hits[k]), &mut rng, &mut ranges, &mut intensities);
+                let hits = black_box(&hits[k]);
+                lidar.measure_with(hits, &mut rng, &mut scratch, &mut ranges, &mut intensities);
                 black_box(&ranges);
             })
         });

@@ -26,7 +26,7 @@ mod scan;
 
 pub use config::LidarConfig;
 pub use noise::{DropoutConfig, MixedPixelConfig, NoiseConfig, RangeSigma};
-pub use scan::{Lidar, ScanBuffers};
+pub use scan::{Lidar, NoiseScratch, ScanBuffers};
 
 /// Why a sensor configuration is unusable.
 #[derive(Debug, thiserror::Error)]

@@ -33,15 +33,49 @@ impl Response {
         }
     }
 
-    /// Same value as [`Material::dropout_probability`].
+    /// Same value as [`Material::dropout_probability`] (bit for bit: [`powi`] is `f64::powi`'s
+    /// algorithm, inlined).
+    #[inline]
     fn dropout(&self, incidence_cos: f64) -> f64 {
         let x = 1.0 - incidence_cos.clamp(0.0, 1.0);
         let g = match self.exponent_int {
-            Some(k) => x.powi(k),
+            Some(k) => powi(x, k),
             None => x.powf(self.exponent),
         };
         (self.base + self.grazing * g).clamp(0.0, 1.0)
     }
+}
+
+/// `x^k` for `0 <= k` (callers guarantee it), by the square-and-multiply loop of compiler-rt's `__powidf2` (what
+/// `f64::powi` calls here), so the same bits without the call.
+#[inline]
+fn powi(mut x: f64, k: i32) -> f64 {
+    let mut k = k.unsigned_abs();
+    let mut r = 1.0;
+    loop {
+        if k & 1 != 0 {
+            r *= x;
+        }
+        k >>= 1;
+        if k == 0 {
+            return r;
+        }
+        x *= x;
+    }
+}
+
+/// Per-beam scratch of [`Lidar::measure_with`], reused from scan to scan.
+#[derive(Debug, Clone, Default)]
+pub struct NoiseScratch {
+    /// Exact range per beam (`+inf` for no hit), then the range after mixing.
+    range: Vec<f64>,
+    /// The reading before quantisation and limits.
+    reading: Vec<f64>,
+    /// Mixed pixels: the neighbour's range where the beam sits on a depth edge, else NaN.
+    other: Vec<f64>,
+    /// Dropouts: the material's part of the probability and the dark-range coefficient.
+    p_surface: Vec<f64>,
+    k_dark: Vec<f64>,
 }
 
 /// Reusable output buffers for [`Lidar::scan_into`] (no allocation per scan once warm).
@@ -53,6 +87,8 @@ pub struct ScanBuffers {
     pub scan: Option<LaserScan>,
     /// Its truth.
     pub truth: ScanTruth,
+    /// Scratch of the noise model.
+    pub noise: NoiseScratch,
 }
 
 /// A validated sensor with its beam table and the scene's materials.
@@ -152,7 +188,7 @@ impl Lidar {
         if scan.frame_id != self.cfg.frame_id {
             *scan = self.empty_scan(stamp_s);
         }
-        self.measure(&buf.hits, rng, &mut scan.ranges, &mut scan.intensities);
+        self.measure_with(&buf.hits, rng, &mut buf.noise, &mut scan.ranges, &mut scan.intensities);
         if !sensor_in_world.is_finite() {
             scan.ranges.iter_mut().for_each(|r| *r = f32::NAN);
         }
@@ -174,72 +210,122 @@ impl Lidar {
         ranges: &mut Vec<f32>,
         intensities: &mut Vec<f32>,
     ) {
+        self.measure_with(hits, rng, &mut NoiseScratch::default(), ranges, intensities);
+    }
+
+    /// [`Lidar::measure`] with reusable scratch (no allocation once warm).
+    ///
+    /// Only the draws are sequential, so the model runs in passes: what does not depend on
+    /// them (exact ranges, depth edges, each surface's dropout probability) in loops over
+    /// arrays, then one loop that makes the draws in beam order, then quantisation, limits and
+    /// intensities over arrays again. Each beam makes the same draws in the same order as the
+    /// one-beam-at-a-time model of [`super::noise`]: mixing (one draw on a depth edge, a second
+    /// when it mixes), dropout (one, a second for `NaN` when `nan_fraction > 0`), Gaussian
+    /// noise (when the reading survived).
+    pub fn measure_with<R: Rng + ?Sized>(
+        &self,
+        hits: &[CastHit],
+        rng: &mut R,
+        scratch: &mut NoiseScratch,
+        ranges: &mut Vec<f32>,
+        intensities: &mut Vec<f32>,
+    ) {
         let c = &self.cfg;
         let noise = &c.noise;
+        let n = hits.len();
         let mut nr = NoiseRng::from_seed(if noise.is_random() { rng.next_u64() } else { 0 });
-        let q = if noise.quantise && c.quantisation_m > 0.0 { c.quantisation_m } else { 0.0 };
-        let inv_q = if q > 0.0 { 1.0 / q } else { 0.0 };
-        let inv_rmax2 = 1.0 / (c.range_max_m * c.range_max_m);
-        ranges.clear();
-        intensities.clear();
-        let exact = |i: usize| {
-            let h = &hits[i];
-            if h.label == HitKind::Nothing { f64::INFINITY } else { h.range_m }
-        };
-        for i in 0..hits.len() {
-            let h = &hits[i];
-            let mut r = exact(i);
-            if !r.is_finite() {
-                ranges.push(f32::INFINITY);
-                if c.intensities {
-                    intensities.push(0.0);
-                }
-                continue;
-            }
-            let resp = self.responses.get(h.material as usize).unwrap_or(&self.fallback);
-            if let Some(mp) = &noise.mixed_pixel {
-                let left = if i > 0 { exact(i - 1) } else { f64::INFINITY };
-                let right = if i + 1 < hits.len() { exact(i + 1) } else { f64::INFINITY };
+        let NoiseScratch { range, reading, other, p_surface, k_dark } = scratch;
+        // Every pass writes each element it reads later: no need to clear.
+        for v in [&mut *range, &mut *reading, &mut *other, &mut *p_surface, &mut *k_dark] {
+            v.resize(n, 0.0);
+        }
+        let (range, reading) = (&mut range[..n], &mut reading[..n]);
+        let (other, p_surface, k_dark) = (&mut other[..n], &mut p_surface[..n], &mut k_dark[..n]);
+        for (r, h) in range.iter_mut().zip(hits) {
+            *r = if h.label == HitKind::Nothing { f64::INFINITY } else { h.range_m };
+        }
+        // Depth edges: the neighbour with the larger finite jump (the left one on a tie).
+        let mixed = noise.mixed_pixel;
+        if let Some(mp) = &mixed {
+            for (i, o_i) in other.iter_mut().enumerate() {
+                let r = range[i];
+                let left = if i > 0 { range[i - 1] } else { f64::INFINITY };
+                let right = range.get(i + 1).copied().unwrap_or(f64::INFINITY);
                 let jump = |o: f64| if o.is_finite() { (o - r).abs() } else { 0.0 };
                 let (jl, jr) = (jump(left), jump(right));
-                let (other, j) = if jl >= jr { (left, jl) } else { (right, jr) };
-                if j > mp.min_jump_m && nr.uniform() < mp.probability {
-                    r += nr.uniform() * (other - r);
+                let (o, j) = if jl >= jr { (left, jl) } else { (right, jr) };
+                *o_i = if r.is_finite() && j > mp.min_jump_m { o } else { f64::NAN };
+            }
+        }
+        let dropout = noise.dropout;
+        if let Some(d) = &dropout {
+            for ((p, k), h) in p_surface.iter_mut().zip(k_dark.iter_mut()).zip(hits) {
+                let resp = self.response(h.material);
+                *p = d.scale * resp.dropout(h.incidence_cos as f64);
+                *k = d.dark_range_gain * (1.0 - resp.reflectivity);
+            }
+        }
+        // The draws, in beam order.
+        let inv_rmax2 = 1.0 / (c.range_max_m * c.range_max_m);
+        for i in 0..n {
+            let mut r = range[i];
+            if !r.is_finite() {
+                reading[i] = f64::INFINITY;
+                continue;
+            }
+            if let Some(mp) = &mixed {
+                let o = other[i];
+                if !o.is_nan() && nr.uniform() < mp.probability {
+                    r += nr.uniform() * (o - r);
+                    range[i] = r;
                 }
             }
-            let mut reading = r;
-            if let Some(d) = &noise.dropout {
-                let p = d.scale * resp.dropout(h.incidence_cos as f64)
-                    + d.dark_range_gain * (1.0 - resp.reflectivity) * r * r * inv_rmax2;
+            let mut value = r;
+            if let Some(d) = &dropout {
+                let p = p_surface[i] + k_dark[i] * r * r * inv_rmax2;
                 if nr.uniform() < p {
                     let nan = d.nan_fraction > 0.0 && nr.uniform() < d.nan_fraction;
-                    reading = if nan { f64::NAN } else { f64::INFINITY };
+                    value = if nan { f64::NAN } else { f64::INFINITY };
                 }
             }
-            if reading.is_finite() {
-                if let Some(s) = &noise.range_sigma {
-                    let z: f64 = nr.sample(StandardNormal);
-                    reading += s.sigma_m(r) * z;
-                }
-                if q > 0.0 {
-                    reading = round_to_integer(reading * inv_q) * q;
-                }
-                if reading < c.range_min_m {
-                    reading = f64::NEG_INFINITY;
-                } else if reading > c.range_max_m {
-                    reading = f64::INFINITY;
-                }
+            if value.is_finite()
+                && let Some(s) = &noise.range_sigma
+            {
+                let z: f64 = nr.sample(StandardNormal);
+                value += s.sigma_m(r) * z;
             }
-            ranges.push(reading as f32);
-            if c.intensities {
-                let v = if reading.is_finite() {
+            reading[i] = value;
+        }
+        // Quantisation and REP-117 limits (non-finite readings pass through unchanged).
+        let q = if noise.quantise && c.quantisation_m > 0.0 { c.quantisation_m } else { 0.0 };
+        let inv_q = if q > 0.0 { 1.0 / q } else { 0.0 };
+        let (range_min, range_max) = (c.range_min_m, c.range_max_m);
+        ranges.clear();
+        ranges.extend(reading.iter().map(|&v| {
+            let v = if q > 0.0 { round_to_integer(v * inv_q) * q } else { v };
+            let v = if v < range_min { f64::NEG_INFINITY } else { v };
+            let v = if v > range_max { f64::INFINITY } else { v };
+            v as f32
+        }));
+        intensities.clear();
+        if c.intensities {
+            // A reading the limits turned to ±inf has no intensity either.
+            intensities.extend(ranges.iter().zip(range.iter()).zip(hits).map(|((&v, &r), h)| {
+                let resp = self.response(h.material);
+                let v = if v.is_finite() {
                     1000.0 * resp.reflectivity * h.incidence_cos as f64 / (r * r).max(0.25)
                 } else {
                     0.0
                 };
-                intensities.push(v as f32);
-            }
+                v as f32
+            }));
         }
+    }
+
+    /// The noise response of material `id` ([`Material::neutral`]'s beyond the table).
+    #[inline]
+    fn response(&self, id: crate::plane::MaterialId) -> &Response {
+        self.responses.get(id as usize).unwrap_or(&self.fallback)
     }
 }
 
