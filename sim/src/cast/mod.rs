@@ -11,14 +11,22 @@ use crate::plane::MaterialId;
 use scanbench_types::{HitKind, Pose2};
 
 /// Beam directions of one sensor configuration, in the sensor frame, computed once.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// Immutable once built, and every table gets its own [`BeamTable::id`] (clones keep it), so a
+/// caster can recognise the table of its last scan without comparing 2 × beams floats.
+#[derive(Debug, Clone)]
 pub struct BeamTable {
-    /// Beam angles, radians, increasing, in the sensor frame.
-    pub angles_rad: Vec<f64>,
-    /// `cos` of each angle.
-    pub cos: Vec<f64>,
-    /// `sin` of each angle.
-    pub sin: Vec<f64>,
+    angles_rad: Vec<f64>,
+    cos: Vec<f64>,
+    sin: Vec<f64>,
+    id: u64,
+}
+
+/// Two tables are equal when their beams are (whatever their ids).
+impl PartialEq for BeamTable {
+    fn eq(&self, other: &Self) -> bool {
+        self.angles_rad == other.angles_rad && self.cos == other.cos && self.sin == other.sin
+    }
 }
 
 impl BeamTable {
@@ -26,9 +34,49 @@ impl BeamTable {
     pub fn new(angle_min_rad: f64, increment_rad: f64, count: usize) -> Self {
         let angles_rad: Vec<f64> =
             (0..count).map(|i| angle_min_rad + increment_rad * i as f64).collect();
+        Self::from_angles(angles_rad)
+    }
+
+    /// Beams at the given angles (any order or spacing; casters handle irregular tables).
+    pub fn from_angles(angles_rad: Vec<f64>) -> Self {
         let cos = angles_rad.iter().map(|a| a.cos()).collect();
         let sin = angles_rad.iter().map(|a| a.sin()).collect();
-        Self { angles_rad, cos, sin }
+        Self::from_parts(angles_rad, cos, sin)
+    }
+
+    /// A table from its three arrays as given (directions need not be unit length or finite:
+    /// a beam without a finite direction never hits). The lengths must agree.
+    ///
+    /// # Panics
+    /// When the three lengths differ.
+    pub fn from_parts(angles_rad: Vec<f64>, cos: Vec<f64>, sin: Vec<f64>) -> Self {
+        use std::sync::atomic::{AtomicU64, Ordering};
+        static NEXT_ID: AtomicU64 = AtomicU64::new(0);
+        assert!(
+            angles_rad.len() == cos.len() && cos.len() == sin.len(),
+            "beam table arrays differ in length: {} angles, {} cos, {} sin",
+            angles_rad.len(),
+            cos.len(),
+            sin.len()
+        );
+        Self { angles_rad, cos, sin, id: NEXT_ID.fetch_add(1, Ordering::Relaxed) }
+    }
+
+    /// Beam angles, radians, in the sensor frame.
+    pub fn angles_rad(&self) -> &[f64] {
+        &self.angles_rad
+    }
+    /// `cos` of each angle.
+    pub fn cos(&self) -> &[f64] {
+        &self.cos
+    }
+    /// `sin` of each angle.
+    pub fn sin(&self) -> &[f64] {
+        &self.sin
+    }
+    /// This table's identity: unique per table built, shared by its clones.
+    pub fn id(&self) -> u64 {
+        self.id
     }
     /// Number of beams.
     pub fn len(&self) -> usize {
@@ -71,4 +119,28 @@ pub trait Caster {
         max_range_m: f64,
         out: &mut Vec<CastHit>,
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::BeamTable;
+
+    #[test]
+    fn tables_have_their_own_ids_and_compare_by_beams() {
+        let a = BeamTable::new(-1.0, 0.25, 9);
+        let b = BeamTable::new(-1.0, 0.25, 9);
+        assert_ne!(a.id(), b.id(), "two tables built separately share an id");
+        assert_eq!(a, b, "equal beams compare equal whatever the ids");
+        assert_eq!(a.clone().id(), a.id());
+        assert_ne!(a, BeamTable::new(-1.0, 0.25, 8));
+        let c = BeamTable::from_angles(a.angles_rad().to_vec());
+        assert_eq!(c, a);
+        assert_eq!((c.len(), c.cos()[4], c.sin()[4]), (9, 0.0f64.cos(), 0.0));
+    }
+
+    #[test]
+    #[should_panic(expected = "differ in length")]
+    fn mismatched_arrays_are_refused() {
+        BeamTable::from_parts(vec![0.0, 1.0], vec![1.0], vec![0.0, 1.0]);
+    }
 }

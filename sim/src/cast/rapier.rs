@@ -71,7 +71,7 @@ impl Caster for RapierCaster<'_> {
         let max_toi = max_range_m.min(f32::MAX as f64) as f32;
         for k in 0..beams.len() {
             // Beam direction in the world frame, rotated in f64 then rounded once.
-            let (bc, bs) = (beams.cos[k], beams.sin[k]);
+            let (bc, bs) = (beams.cos()[k], beams.sin()[k]);
             let (dx, dy) = (c * bc - s * bs, s * bc + c * bs);
             let dir = RVec::new(dx as f32, dy as f32);
             let ray = Ray::new(origin, dir);

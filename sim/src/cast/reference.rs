@@ -189,7 +189,7 @@ impl Caster for ReferenceCaster {
         out.clear();
         let origin = sensor_in_world.translation();
         let (sin_yaw, cos_yaw) = sensor_in_world.yaw_rad.sin_cos();
-        out.extend(beams.cos.iter().zip(&beams.sin).map(|(&c, &s)| {
+        out.extend(beams.cos().iter().zip(beams.sin()).map(|(&c, &s)| {
             let dir = Point2::new(cos_yaw * c - sin_yaw * s, sin_yaw * c + cos_yaw * s);
             self.cast_ray(origin, dir, max_range_m)
         }));

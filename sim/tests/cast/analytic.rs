@@ -39,7 +39,7 @@ fn wall_three_metres_ahead() {
         assert_eq!(hits[2].range_m, 3.0);
         assert_eq!(hits[2].incidence_cos, 1.0);
         for (i, h) in hits.iter().enumerate() {
-            let angle = beams.angles_rad[i];
+            let angle = beams.angles_rad()[i];
             assert!((h.range_m - 3.0 / angle.cos()).abs() < 1e-12, "beam {i}: {h:?}");
             assert!((h.incidence_cos - angle.cos() as f32).abs() < 1e-6);
             assert_eq!((h.label, h.material), (OBJ, 1));
@@ -154,7 +154,7 @@ fn no_beam_slips_through_shared_corners() {
         .map(|k| {
             let i = k * 10;
             let r = 2.0 + 0.5 * ((k * 7) % 5) as f64;
-            pose.translation() + Point2::new(beams.cos[i], beams.sin[i]) * r
+            pose.translation() + Point2::new(beams.cos()[i], beams.sin()[i]) * r
         })
         .collect();
     let s = scene(polygon(&verts, OBJ), vec![]);
@@ -165,7 +165,7 @@ fn no_beam_slips_through_shared_corners() {
     // From outside: a zig-zag front chain on beams 100, 110, .., 300 (clockwise as the sensor
     // sees it, so the outline is CCW), closed 8 m out. Every beam strictly inside is a hit.
     let on_beam =
-        |i: usize, r: f64| pose.translation() + Point2::new(beams.cos[i], beams.sin[i]) * r;
+        |i: usize, r: f64| pose.translation() + Point2::new(beams.cos()[i], beams.sin()[i]) * r;
     let mut outline: Vec<Point2> =
         (0..=20).rev().map(|k| on_beam(100 + 10 * k, 3.0 + 0.5 * (k % 3) as f64)).collect();
     outline.extend([on_beam(100, 8.0), on_beam(300, 8.0)]);
@@ -212,8 +212,10 @@ fn degenerate_input_never_panics() {
         assert!(hits.is_empty());
     }
     // A table with NaN directions: those beams report nothing.
-    let mut odd = BeamTable::new(-1.0, 0.5, 5);
-    odd.cos[1] = nan;
+    let regular = BeamTable::new(-1.0, 0.5, 5);
+    let mut cos = regular.cos().to_vec();
+    cos[1] = nan;
+    let odd = BeamTable::from_parts(regular.angles_rad().to_vec(), cos, regular.sin().to_vec());
     for hits in both(&s, Pose2::IDENTITY, &odd, 10.0) {
         assert_eq!(hits[1], CastHit::NONE);
         assert_eq!(hits[0].label, HitKind::Wall);

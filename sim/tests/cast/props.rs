@@ -134,11 +134,7 @@ proptest! {
         for s in &steps {
             angles.push(angles[angles.len() - 1] + s);
         }
-        let beams = BeamTable {
-            cos: angles.iter().map(|a| a.cos()).collect(),
-            sin: angles.iter().map(|a| a.sin()).collect(),
-            angles_rad: angles,
-        };
+        let beams = BeamTable::from_angles(angles);
         let scene = build(&shapes);
         check(&scene, Pose2::new(sensor.0.0, sensor.0.1, sensor.1), &beams, 15.0)?;
     }

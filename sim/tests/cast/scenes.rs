@@ -66,7 +66,7 @@ pub fn preset_beams(which: usize) -> BeamTable {
 
 /// Unit beam direction of beam `i` in the world frame.
 pub fn beam_dir(pose: Pose2, beams: &BeamTable, i: usize) -> Point2 {
-    Point2::new(beams.cos[i], beams.sin[i]).rotated(pose.yaw_rad)
+    Point2::new(beams.cos()[i], beams.sin()[i]).rotated(pose.yaw_rad)
 }
 
 /// Smallest distance from the ray to a silhouette feature within `max_range_m`: a segment

@@ -25,9 +25,8 @@ pub(super) struct ChunkDirs {
 /// Directions of one [`BeamTable`], prepared for the chunked kernels.
 #[derive(Debug, Clone, Default)]
 pub(super) struct BeamCache {
-    /// The table's `cos` / `sin` as given, to recognise it on the next scan.
-    raw_cos: Vec<f64>,
-    raw_sin: Vec<f64>,
+    /// [`BeamTable::id`] of the table described.
+    table_id: Option<u64>,
     /// Unit directions, f64, one per beam.
     pub cos64: Vec<f64>,
     pub sin64: Vec<f64>,
@@ -47,18 +46,15 @@ impl BeamCache {
         self.dirs.len()
     }
 
-    /// Makes the cache describe `beams` (cheap when it already does: a bitwise comparison).
+    /// Makes the cache describe `beams` (free when it already does: the tables' ids match).
     #[inline(always)]
     pub fn prepare(&mut self, beams: &BeamTable) {
-        let n = beams.cos.len().min(beams.sin.len());
-        let (cos, sin) = (&beams.cos[..n], &beams.sin[..n]);
-        if self.layout.is_some() && same_bits(cos, &self.raw_cos) && same_bits(sin, &self.raw_sin) {
+        if self.table_id == Some(beams.id()) {
             return;
         }
-        self.raw_cos.clear();
-        self.raw_cos.extend_from_slice(cos);
-        self.raw_sin.clear();
-        self.raw_sin.extend_from_slice(sin);
+        self.table_id = Some(beams.id());
+        let (cos, sin) = (beams.cos(), beams.sin());
+        let n = cos.len();
         self.cos64.clear();
         self.sin64.clear();
         for (&c, &s) in cos.iter().zip(sin) {
@@ -183,23 +179,4 @@ fn wrap_turn(x: f32) -> f32 {
 fn ceil_nonneg(x: f32) -> i32 {
     let t = x as i32;
     t + i32::from((t as f32) < x)
-}
-
-/// Bitwise equality of two f64 slices, without early exit (four lanes at a time, so it
-/// vectorises).
-#[inline(always)]
-fn same_bits(a: &[f64], b: &[f64]) -> bool {
-    if a.len() != b.len() {
-        return false;
-    }
-    let mut acc = [0u64; 4];
-    for (x, y) in a.chunks_exact(4).zip(b.chunks_exact(4)) {
-        for k in 0..4 {
-            acc[k] |= x[k].to_bits() ^ y[k].to_bits();
-        }
-    }
-    let tail = a.len() - a.len() % 4;
-    let rest =
-        a[tail..].iter().zip(&b[tail..]).fold(0, |m, (x, y)| m | (x.to_bits() ^ y.to_bits()));
-    (acc[0] | acc[1] | acc[2] | acc[3] | rest) == 0
 }
