@@ -15,7 +15,7 @@ use criterion::{BenchmarkId, Criterion};
 use scanbench_detectors::nn::Sequential;
 use scanbench_detectors::pallet::{
     DetectorConfig, ImageConfig, PalletClassifier, PalletDetector, PalletTracker, ProposalConfig,
-    ScanImage, TrackerConfig, classifier_config, estimate_pose, patch_net_config, propose,
+    ScanImage, TrackerConfig, classifier_config, patch_net_config, propose, shown_track_poses,
     window_points,
 };
 use scanbench_sim::record::Simulator;
@@ -49,12 +49,7 @@ fn frame(
     let detections = det.detect(scan);
     tracker.step(&detections);
     let points = window_points(scan, &det.config.image);
-    tracker
-        .tracks()
-        .iter()
-        .filter(|t| t.shown)
-        .filter_map(|t| estimate_pose(&points, &t.bbox, &det.config.image))
-        .count()
+    shown_track_poses(tracker.tracks(), &points, &det.config.image).len()
 }
 
 /// Registers the `pallets` group.

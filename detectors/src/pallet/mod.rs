@@ -16,6 +16,6 @@ pub use detector::{
     crop_batch, patch_net_config, softmax_p1,
 };
 pub use image::{ImageConfig, ScanImage, rotate_px};
-pub use pose::{PALLET_LONG_M, PALLET_SHORT_M, PalletPose, estimate_pose};
+pub use pose::{PALLET_LONG_M, PALLET_SHORT_M, PalletPose, estimate_pose, shown_track_poses};
 pub use proposals::{ProposalConfig, propose, window_points};
 pub use tracker::{PalletTracker, StepEvents, TrackState, TrackerConfig};

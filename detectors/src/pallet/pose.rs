@@ -13,6 +13,7 @@
 
 use super::boxes::PxBox;
 use super::image::ImageConfig;
+use super::tracker::TrackState;
 use scanbench_types::{Point2, Pose2};
 use serde::{Deserialize, Serialize};
 
@@ -50,6 +51,21 @@ const LINK_M: f64 = 0.45;
 const REACH_M: f64 = 1.2;
 /// The footprint's diagonal plus noise: no two returns of one pallet are farther apart.
 const MAX_SPREAD_M: f64 = 1.5;
+
+/// The pose of every shown track ([`estimate_pose`]): what a robot docking to pallets computes
+/// each frame from its scan and its tracks. `(track id, pose)` in track order; tracks without
+/// a fit (fewer than 4 returns) are left out.
+pub fn shown_track_poses(
+    tracks: &[TrackState],
+    points: &[Point2],
+    img: &ImageConfig,
+) -> Vec<(u64, PalletPose)> {
+    tracks
+        .iter()
+        .filter(|t| t.shown)
+        .filter_map(|t| estimate_pose(points, &t.bbox, img).map(|p| (t.id, p)))
+        .collect()
+}
 
 /// Fits the pose from the laser-frame `points` of a scan (those of the image window). The
 /// returns inside `bbox` seed a cluster that grows through returns closer than `LINK_M` to

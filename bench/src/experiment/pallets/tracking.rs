@@ -4,7 +4,8 @@
 use super::data::PalletRecording;
 use crate::score::pallets::{PalletSymmetry, pose_error};
 use scanbench_detectors::pallet::{
-    PalletDetector, PalletTracker, TrackState, TrackerConfig, estimate_pose, window_points,
+    PalletDetector, PalletPose, PalletTracker, TrackState, TrackerConfig, shown_track_poses,
+    window_points,
 };
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
@@ -94,14 +95,14 @@ pub struct TrackingOutcome {
     pub seconds_per_path: Vec<(String, f64)>,
 }
 
+/// Position (cm) and yaw (degrees) error of the pose fitted for `track`, if any.
 fn errors(
     track: &TrackState,
-    points: &[scanbench_types::Point2],
+    poses: &[(u64, PalletPose)],
     truth: scanbench_types::Pose2,
-    det: &PalletDetector,
 ) -> (Option<f64>, Option<f64>) {
-    match estimate_pose(points, &track.bbox, &det.config.image) {
-        Some(p) => {
+    match poses.iter().find(|(id, _)| *id == track.id) {
+        Some((_, p)) => {
             let e = pose_error(&p.pose, &truth, PalletSymmetry::HalfTurn);
             (Some(100.0 * e.position_m), Some(e.yaw_deg()))
         }
@@ -157,7 +158,9 @@ pub fn run_tracking(
             deleted.extend(ev.deleted);
             let tracks = tracker.tracks();
             let points = window_points(&frame.scan, &det.config.image);
-            // Truth side, after detection and tracking.
+            // Truth side, after detection, tracking and the poses (which see only the scan
+            // and the tracks).
+            let poses = shown_track_poses(&tracks, &points, &det.config.image);
             for t in &tracks {
                 if t.shown {
                     ever_shown.insert(t.id);
@@ -175,7 +178,7 @@ pub fn run_tracking(
                         && let Some(row) = rows.get_mut(&p.id)
                     {
                         followed_now.insert(p.id);
-                        let (pos, yaw) = errors(t, &points, p.pose_in_laser, det);
+                        let (pos, yaw) = errors(t, &poses, p.pose_in_laser);
                         if row.confirmed_frame.is_none() {
                             row.confirmed_frame = Some(fi + 1);
                             (row.pos_err_confirm_cm, row.yaw_err_confirm_deg) = (pos, yaw);
