@@ -49,7 +49,7 @@ fn frame(
     let detections = det.detect(scan);
     tracker.step(&detections);
     let points = window_points(scan, &det.config.image);
-    shown_track_poses(tracker.tracks(), &points, &det.config.image).len()
+    shown_track_poses(&tracker.tracks(), &points, &det.config.image).len()
 }
 
 /// Registers the `pallets` group.
