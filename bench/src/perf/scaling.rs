@@ -4,7 +4,7 @@
 //! largest size.
 
 use crate::experiment::petra_bootstrap::report::{csv_of, write_atomic};
-use crate::font::{FONT, draw_legend, ensure_font, render_png};
+use crate::font::{FONT, draw_legend, render_png};
 use plotters::prelude::*;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use scanbench_detectors::pallet::{PalletTracker, PxBox, ScoredBox, TrackerConfig};
@@ -241,7 +241,6 @@ pub fn write(rows: &[ScalingRow], out: &Path, header: &str) -> anyhow::Result<()
 }
 
 fn plot(rows: &[ScalingRow], dims: &[String], file: &Path) -> anyhow::Result<()> {
-    ensure_font();
     render_png(file, (720, 440), |root| {
         root.fill(&WHITE)?;
         let (xmax, ymin, ymax) =

@@ -4,7 +4,7 @@
 use super::error::{Result, ScoreError};
 use super::petra::PetraReport;
 use super::pr::PrCurve;
-use crate::font::{FONT, draw_legend, ensure_font, render_png};
+use crate::font::{FONT, draw_legend, render_png};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -22,7 +22,6 @@ const BAR_SERIES: [(&str, RGBColor); 4] = [
 
 /// Per-recording grouped bars (actual, correct, not detected, wrong), as Figures 4-5.
 pub fn petra_recordings_png(report: &PetraReport, title: &str, path: &Path) -> Result<()> {
-    ensure_font();
     let n = report.recordings.len().max(1);
     let y_max =
         report.recordings.iter().map(|r| r.present.max(r.detected)).max().unwrap_or(0).max(1)
@@ -70,7 +69,6 @@ pub fn petra_recordings_png(report: &PetraReport, title: &str, path: &Path) -> R
 
 /// Precision (y) against recall (x) for each named curve.
 pub fn pr_curves_png(curves: &[(&str, &PrCurve)], title: &str, path: &Path) -> Result<()> {
-    ensure_font();
     render_png(path, (560, 480), |root| {
         root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
         let mut chart = ChartBuilder::on(root)

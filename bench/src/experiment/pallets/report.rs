@@ -5,7 +5,7 @@ use super::preset::PresetConfig;
 use super::tracking::{TrackPoint, TrackingOutcome};
 use super::train::{EpochRow, FoldRow, SampleCounts};
 use crate::experiment::petra_bootstrap::report::{csv_of, write_atomic};
-use crate::font::{FONT, draw_legend, ensure_font, render_png};
+use crate::font::{FONT, draw_legend, render_png};
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -74,7 +74,6 @@ pub fn write(i: &Inputs) -> anyhow::Result<()> {
 }
 
 fn tracks_png(path: &str, pts: &[&TrackPoint], frames: usize, file: &Path) -> anyhow::Result<()> {
-    ensure_font();
     render_png(file, (640, 360), |root| {
         root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(root)

@@ -13,7 +13,7 @@ use super::preset::PresetConfig;
 use super::report::{KpiRow, csv_of, fmt, write_atomic};
 use super::run::cnn_detector;
 use super::train::train_cnn;
-use crate::font::{FONT, draw_legend, ensure_font, render_png};
+use crate::font::{FONT, draw_legend, render_png};
 use crate::label::{KioConfig, kio_labels};
 use plotters::prelude::*;
 use scanbench_detectors::petra::OccupancyConfig;
@@ -136,7 +136,6 @@ pub fn run_ablation(
 }
 
 fn ablation_png(rows: &[AblationRow], path: &Path) -> anyhow::Result<()> {
-    ensure_font();
     render_png(path, (560, 380), |root| {
         root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(root)

@@ -3,7 +3,7 @@
 
 use super::evaluate::EvalOutcome;
 use super::train::TrainedCnn;
-use crate::font::{FONT, draw_legend, ensure_font, render_png};
+use crate::font::{FONT, draw_legend, render_png};
 use crate::score::petra::{ConfusionMatrix, PetraKpis};
 use crate::score::plot::{petra_recordings_png, pr_curves_png};
 use anyhow::Context;
@@ -159,7 +159,6 @@ pub fn training_rows(cnns: &[&TrainedCnn]) -> Vec<TrainingRow> {
 
 /// Validation loss per epoch of every CNN.
 pub fn training_png(cnns: &[&TrainedCnn], path: &Path) -> anyhow::Result<()> {
-    ensure_font();
     let epochs = cnns.iter().map(|c| c.history.len()).max().unwrap_or(1).max(1);
     render_png(path, (640, 400), |root| {
         root.fill(&WHITE)?;
@@ -187,7 +186,6 @@ pub fn training_png(cnns: &[&TrainedCnn], path: &Path) -> anyhow::Result<()> {
 
 /// Grouped bars of MCC, AP@0.3 and MOTA per detector.
 pub fn kpis_png(rows: &[KpiRow], path: &Path) -> anyhow::Result<()> {
-    ensure_font();
     let n = rows.len().max(1);
     render_png(path, ((160 + 130 * n) as u32, 420), |root| {
         root.fill(&WHITE)?;
