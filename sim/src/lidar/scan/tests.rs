@@ -254,3 +254,44 @@ fn scan_into_reuses_buffers_and_matches_scan() {
         far_sigma_fraction: 0.0,
     };
 }
+
+#[test]
+fn noise_scratch_carries_nothing_between_scans() {
+    // One scratch through sensors with different terms on and different beam counts, each
+    // result compared with a fresh scratch's for the same rng state.
+    let step =
+        |split| StepCaster { near_m: 1.2, far_m: 3.0, split, material: 1, incidence_cos: 0.4 };
+    let full = LidarConfig::urg_04lx();
+    let variants = [
+        full.clone(),
+        LidarConfig { noise: NoiseConfig { mixed_pixel: None, ..full.noise }, ..full.clone() },
+        LidarConfig::s3000(),
+        LidarConfig { noise: NoiseConfig::off(), ..full.clone() },
+        full,
+    ];
+    let mut scratch = NoiseScratch::default();
+    for (k, cfg) in variants.into_iter().enumerate() {
+        let lidar = Lidar::new(cfg).unwrap();
+        let mut hits = Vec::new();
+        step(100 + 40 * k).cast_scan(Pose2::IDENTITY, lidar.beam_table(), 30.0, &mut hits);
+        let (mut reused, mut fresh) = ((Vec::new(), Vec::new()), (Vec::new(), Vec::new()));
+        let seed = 40 + k as u64;
+        let mut r = StdRng::seed_from_u64(seed);
+        lidar.measure_with(&hits, &mut r, &mut scratch, &mut reused.0, &mut reused.1);
+        lidar.measure(&hits, &mut StdRng::seed_from_u64(seed), &mut fresh.0, &mut fresh.1);
+        let b = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(b(&reused.0), b(&fresh.0), "variant {k}: ranges");
+        assert_eq!(b(&reused.1), b(&fresh.1), "variant {k}: intensities");
+        assert_eq!(reused.0.len(), hits.len());
+    }
+}
+
+#[test]
+fn inlined_integer_power_has_the_bits_of_powi() {
+    for k in 0..=16 {
+        for i in 0..=200 {
+            let x = f64::from(i) / 200.0;
+            assert_eq!(powi(x, k).to_bits(), x.powi(k).to_bits(), "{x}^{k}");
+        }
+    }
+}
