@@ -71,8 +71,10 @@ pub struct NoiseScratch {
     range: Vec<f64>,
     /// The reading before quantisation and limits.
     reading: Vec<f64>,
-    /// Mixed pixels: the neighbour's range where the beam sits on a depth edge, else NaN.
+    /// Mixed pixels: the neighbour's range where the beam sits on a depth edge, else NaN; and
+    /// the exact ranges padded with `+inf` at both ends.
     other: Vec<f64>,
+    padded: Vec<f64>,
     /// Dropouts: the material's part of the probability and the dark-range coefficient.
     p_surface: Vec<f64>,
     k_dark: Vec<f64>,
@@ -234,7 +236,7 @@ impl Lidar {
         let noise = &c.noise;
         let n = hits.len();
         let mut nr = NoiseRng::from_seed(if noise.is_random() { rng.next_u64() } else { 0 });
-        let NoiseScratch { range, reading, other, p_surface, k_dark } = scratch;
+        let NoiseScratch { range, reading, other, padded, p_surface, k_dark } = scratch;
         // Every pass writes each element it reads later: no need to clear.
         for v in [&mut *range, &mut *reading, &mut *other, &mut *p_surface, &mut *k_dark] {
             v.resize(n, 0.0);
@@ -247,14 +249,18 @@ impl Lidar {
         // Depth edges: the neighbour with the larger finite jump (the left one on a tie).
         let mixed = noise.mixed_pixel;
         if let Some(mp) = &mixed {
-            for (i, o_i) in other.iter_mut().enumerate() {
-                let r = range[i];
-                let left = if i > 0 { range[i - 1] } else { f64::INFINITY };
-                let right = range.get(i + 1).copied().unwrap_or(f64::INFINITY);
+            // Padded with "no return" at both ends, so the loop has no edge cases (vectorises).
+            padded.clear();
+            padded.push(f64::INFINITY);
+            padded.extend_from_slice(range);
+            padded.push(f64::INFINITY);
+            let (lefts, centres, rights) = (&padded[..n], &padded[1..n + 1], &padded[2..n + 2]);
+            for (((o_i, &left), &r), &right) in other.iter_mut().zip(lefts).zip(centres).zip(rights)
+            {
                 let jump = |o: f64| if o.is_finite() { (o - r).abs() } else { 0.0 };
                 let (jl, jr) = (jump(left), jump(right));
                 let (o, j) = if jl >= jr { (left, jl) } else { (right, jr) };
-                *o_i = if r.is_finite() && j > mp.min_jump_m { o } else { f64::NAN };
+                *o_i = if r.is_finite() & (j > mp.min_jump_m) { o } else { f64::NAN };
             }
         }
         let dropout = noise.dropout;
