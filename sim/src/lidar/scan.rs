@@ -4,8 +4,8 @@ use super::rng::NoiseRng;
 use super::{LidarConfig, LidarError};
 use crate::cast::{BeamTable, CastHit, Caster};
 use crate::scene::Material;
-use rand::{Rng, RngExt};
-use rand_distr::StandardNormal;
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
 use scanbench_types::{BeamTruth, HitKind, LaserScan, Pose2, ScanTruth};
 use std::f64::consts::TAU;
 
@@ -297,7 +297,7 @@ impl Lidar {
             if value.is_finite()
                 && let Some(s) = &noise.range_sigma
             {
-                let z: f64 = nr.sample(StandardNormal);
+                let z: f64 = StandardNormal.sample(&mut nr);
                 value += s.sigma_m(r) * z;
             }
             reading[i] = value;
