@@ -8,6 +8,8 @@ use rayon::prelude::*;
 
 use super::error::{NnError, Result};
 use super::microkernel::{RowOut, Tap, WgradRow, conv_row, wgrad_row};
+use super::planar;
+use super::simd::dispatch;
 
 /// Whether `s` on `g` is a fully connected layer: one output pixel whose window is the whole
 /// input.
@@ -206,9 +208,69 @@ pub(crate) fn conv_forward_image(
     out: &mut [f32],
     par: bool,
 ) {
+    if s.kh == 1 && s.kw == 1 && s.cout == 1 && s.cin > 0 && g.ho == g.h && g.wo == g.w {
+        let row_in = g.w * s.cin;
+        for_rows(out, g.wo, par, |yo, orow, _| {
+            let x = &input[yo * row_in..][..row_in];
+            pointwise_to_one(isa, s.cin, x, kernel, bias[0], s.relu, orow);
+        });
+        return;
+    }
     for_rows(out, g.wo * s.cout, par, |yo, orow, taps| {
         conv_forward_span(isa, s, g, input, kernel, bias, yo, 0, orow, taps);
     });
+}
+
+dispatch! {
+    /// A 1×1 convolution to one output channel over a run of pixels: `out[p] = act(b + sum_j
+    /// x[p][j] w[j])`. The sum runs over `j` in order from `+0`, fused as [`conv_row`]'s
+    /// one-channel block is, so the bits are those of the general path; written per pixel so
+    /// the compiler vectorises across pixels (the general path's one-lane block cannot).
+    fn pointwise_to_one(
+        cin: usize,
+        input: &[f32],
+        w: &[f32],
+        b: f32,
+        relu: bool,
+        out: &mut [f32],
+    ) => pointwise_to_one_generic
+}
+
+#[inline(always)]
+fn pointwise_to_one_generic<const FMA: bool, const WIDE: bool>(
+    cin: usize,
+    input: &[f32],
+    w: &[f32],
+    b: f32,
+    relu: bool,
+    out: &mut [f32],
+) {
+    match cin {
+        8 => pointwise_c::<FMA, 8>(cin, input, w, b, relu, out),
+        16 => pointwise_c::<FMA, 16>(cin, input, w, b, relu, out),
+        _ => pointwise_c::<FMA, 0>(cin, input, w, b, relu, out),
+    }
+}
+
+#[inline(always)]
+fn pointwise_c<const FMA: bool, const C: usize>(
+    cin: usize,
+    input: &[f32],
+    w: &[f32],
+    b: f32,
+    relu: bool,
+    out: &mut [f32],
+) {
+    let c = if C > 0 { C } else { cin };
+    let w = &w[..c];
+    for (px, o) in input.chunks_exact(c).zip(out.iter_mut()) {
+        let mut acc = 0.0f32;
+        for (&x, &wj) in px.iter().zip(w) {
+            acc = if FMA { x.mul_add(wj, acc) } else { x * wj + acc };
+        }
+        let v = acc + b;
+        *o = if relu { v.max(0.0) } else { v };
+    }
 }
 
 /// Output pixels `xa .. xa + out.len() / cout` of output row `yo` of one image.
@@ -225,6 +287,10 @@ pub(crate) fn conv_forward_span<'a>(
     out: &mut [f32],
     taps: &mut Vec<Tap<'a>>,
 ) {
+    if planar::applies(isa, s, g) {
+        planar::conv3x3_c8_span(s, g, input, kernel, bias, yo, xa, out);
+        return;
+    }
     let (pt, pl) = s.pads();
     let o = RowOut {
         cout: s.cout,

@@ -155,25 +155,117 @@ unsafe fn inner<V: Vf, const P: usize, const NV: usize, const STEP: usize>(
     }
 }
 
+/// Floats a staged block may copy per tap (`P * cj`): 16 KiB of stack.
+const STAGE: usize = 4096;
+
+/// [`block`] for slots whose input may lie outside a tap's row: each tap's `P` input pixels
+/// are first copied into a contiguous stage, with zeros for pixels outside the row and for
+/// slots at or past `nq`, and the unchecked inner loop runs on the stage. The taps and their
+/// order are those of the unchecked block, and the accumulators start at `+0` and so are never
+/// `-0`: adding the zero pixels' products (`±0` for finite weights) leaves every sum's bits
+/// unchanged, so each slot gets exactly the value the bounds-checked loop gives.
+///
+/// # Safety
+/// As [`block`]; every tap has `P * cj <= STAGE`.
+#[inline(always)]
+unsafe fn block_staged<V: Vf, const P: usize, const NV: usize>(
+    taps: &[Tap],
+    ldw: usize,
+    q0: usize,
+    nq: usize,
+    o0: usize,
+) -> [[V; NV]; P] {
+    let mut stage = [std::mem::MaybeUninit::<f32>::uninit(); STAGE];
+    // SAFETY: `V` matches the compiled instruction set (caller); the stage is fully written
+    // (P * cj floats) before the inner loop reads it, and the weight bound is asserted.
+    unsafe {
+        let mut acc = [[V::zero(); NV]; P];
+        let cb = NV * V::LANES;
+        for t in taps {
+            assert!(P * t.cj <= STAGE);
+            assert!(t.cj == 0 || (t.cj - 1) * ldw + o0 + cb <= t.w.len());
+            let (st, a) = (&mut stage, &mut acc);
+            match t.cj {
+                1 => staged_tap::<V, P, NV, 1>(t, q0, nq, ldw, o0, st, a),
+                8 => staged_tap::<V, P, NV, 8>(t, q0, nq, ldw, o0, st, a),
+                16 => staged_tap::<V, P, NV, 16>(t, q0, nq, ldw, o0, st, a),
+                32 => staged_tap::<V, P, NV, 32>(t, q0, nq, ldw, o0, st, a),
+                64 => staged_tap::<V, P, NV, 64>(t, q0, nq, ldw, o0, st, a),
+                128 => staged_tap::<V, P, NV, 128>(t, q0, nq, ldw, o0, st, a),
+                256 => staged_tap::<V, P, NV, 256>(t, q0, nq, ldw, o0, st, a),
+                _ => staged_tap::<V, P, NV, 0>(t, q0, nq, ldw, o0, st, a),
+            }
+        }
+        acc
+    }
+}
+
+/// One tap of [`block_staged`]: stages its `P` pixels (`CJ` channels each, or `t.cj` when
+/// `CJ == 0`; fixed-size copies inline) and accumulates them.
+///
+/// # Safety
+/// As [`block_staged`], with the asserts it makes.
+#[inline(always)]
+unsafe fn staged_tap<V: Vf, const P: usize, const NV: usize, const CJ: usize>(
+    t: &Tap,
+    q0: usize,
+    nq: usize,
+    ldw: usize,
+    o0: usize,
+    stage: &mut [std::mem::MaybeUninit<f32>; STAGE],
+    acc: &mut [[V; NV]; P],
+) {
+    let cj = if CJ > 0 { CJ } else { t.cj };
+    // SAFETY: P * cj <= STAGE (asserted by the caller), so every write is inside the stage,
+    // and all P * cj floats are written before `inner` reads them.
+    unsafe {
+        for p in 0..P {
+            let dst = stage.as_mut_ptr().add(p * cj).cast::<f32>();
+            let x = ((q0 + p) * t.stride) as isize + t.off;
+            if q0 + p < nq && x >= 0 && x < t.w_in as isize {
+                let src = &t.row[x as usize * cj..][..cj];
+                if CJ > 0 {
+                    for (c, &v) in src.iter().enumerate() {
+                        *dst.add(c) = v;
+                    }
+                } else {
+                    std::ptr::copy_nonoverlapping(src.as_ptr(), dst, cj);
+                }
+            } else {
+                for c in 0..cj {
+                    *dst.add(c) = 0.0;
+                }
+            }
+        }
+        let sp = stage.as_ptr().cast::<f32>();
+        inner::<V, P, NV, CJ>(sp, t.w.as_ptr().add(o0), cj, ldw, cj, acc);
+    }
+}
+
+/// Stores slots `from..to` of a block whose slot 0 is output slot `q0`.
+///
 /// # Safety
 /// As [`block`].
 #[inline(always)]
 unsafe fn store<V: Vf, const P: usize, const NV: usize>(
     acc: &[[V; NV]; P],
     q0: usize,
+    from: usize,
+    to: usize,
     o0: usize,
     o: &RowOut,
     out: &mut [f32],
 ) {
     let cb = NV * V::LANES;
-    let last = (q0 + P - 1) * o.ostride + o.ophase;
+    assert!(from < to && to <= P);
+    let last = (q0 + to - 1) * o.ostride + o.ophase;
     assert!(last * o.cout + o0 + cb <= out.len());
     if let Some(b) = o.bias {
         assert!(o0 + cb <= b.len());
     }
     // SAFETY: the asserts bound every output and bias index (pixels grow with p).
     unsafe {
-        for (p, accp) in acc.iter().enumerate() {
+        for (p, accp) in acc.iter().enumerate().take(to).skip(from) {
             let dst = out.as_mut_ptr().add(((q0 + p) * o.ostride + o.ophase) * o.cout + o0);
             for (v, &a) in accp.iter().enumerate() {
                 let mut x = a;
@@ -192,6 +284,40 @@ unsafe fn store<V: Vf, const P: usize, const NV: usize>(
     }
 }
 
+/// The block of slots `q0 .. q0 + P` (all inside the row): unchecked if every input lies
+/// inside the taps' rows, else staged (or bounds-checked where a tap is too wide to stage).
+/// A function, not a closure: closures do not inherit the caller's target features.
+///
+/// # Safety
+/// As [`block`].
+#[inline(always)]
+unsafe fn full_block<V: Vf, const P: usize, const NV: usize>(
+    taps: &[Tap],
+    o: &RowOut,
+    q0: usize,
+    o0: usize,
+    stageable: bool,
+) -> [[V; NV]; P] {
+    // SAFETY: forwarded to the caller's guarantee; staging only where every tap fits.
+    unsafe {
+        if interior(taps, q0, P) {
+            block::<V, P, NV, false>(taps, o.cout, q0, o0)
+        } else if stageable {
+            block_staged::<V, P, NV>(taps, o.cout, q0, o.nq, o0)
+        } else {
+            block::<V, P, NV, true>(taps, o.cout, q0, o0)
+        }
+    }
+}
+
+/// Every slot of one output row for channels `o0 .. o0 + NV * LANES`, in blocks of `P` slots.
+/// Blocks whose inputs all lie inside the taps' rows run the unchecked loop; border blocks run
+/// on a zero-padded stage ([`block_staged`]). A row whose length is not a multiple of `P` ends
+/// with a block that overlaps the previous one and stores only its new slots (or, for rows
+/// shorter than `P`, one staged block storing the row's slots). Every slot's sum runs over the
+/// same taps in the same order whichever block computes it, so the results do not depend on
+/// the blocking.
+///
 /// # Safety
 /// Must run inside code compiled for `V`'s instruction set.
 #[inline(always)]
@@ -201,22 +327,46 @@ unsafe fn row_cb<V: Vf, const P: usize, const NV: usize>(
     o0: usize,
     out: &mut [f32],
 ) {
-    // SAFETY: forwarded to the caller's guarantee.
+    // SAFETY: forwarded to the caller's guarantee; staging only where every tap fits.
     unsafe {
+        let nq = o.nq;
+        let stageable = taps.iter().all(|t| P * t.cj <= STAGE);
         let mut q0 = 0;
-        while q0 + P <= o.nq {
-            let acc = if interior(taps, q0, P) {
-                block::<V, P, NV, false>(taps, o.cout, q0, o0)
-            } else {
-                block::<V, P, NV, true>(taps, o.cout, q0, o0)
-            };
-            store::<V, P, NV>(&acc, q0, o0, o, out);
+        while q0 + P <= nq {
+            store::<V, P, NV>(
+                &full_block::<V, P, NV>(taps, o, q0, o0, stageable),
+                q0,
+                0,
+                P,
+                o0,
+                o,
+                out,
+            );
             q0 += P;
         }
-        while q0 < o.nq {
-            let acc = block::<V, 1, NV, true>(taps, o.cout, q0, o0);
-            store::<V, 1, NV>(&acc, q0, o0, o, out);
-            q0 += 1;
+        if q0 == nq {
+            return;
+        }
+        if nq >= P {
+            let q1 = nq - P;
+            store::<V, P, NV>(
+                &full_block::<V, P, NV>(taps, o, q1, o0, stageable),
+                q1,
+                q0 - q1,
+                P,
+                o0,
+                o,
+                out,
+            );
+        } else if stageable {
+            let acc = block_staged::<V, P, NV>(taps, o.cout, q0, nq, o0);
+            store::<V, P, NV>(&acc, q0, 0, nq - q0, o0, o, out);
+        } else {
+            while q0 < nq {
+                let acc = block::<V, 1, NV, true>(taps, o.cout, q0, o0);
+                store::<V, 1, NV>(&acc, q0, 0, 1, o0, o, out);
+                q0 += 1;
+            }
         }
     }
 }
@@ -409,4 +559,99 @@ dispatch! {
     /// Adds one row's contribution to a weight gradient `dw` (`cj × cout`, row-major), summing
     /// over slots in increasing order (deterministic).
     pub(crate) fn wgrad_row(r: &WgradRow, dw: &mut [f32]) => wgrad_row_generic
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::simd::Isa;
+    use crate::nn::tests::util::rand_vec;
+
+    /// Slot `q`, channel `o` of [`conv_row`] computed one product at a time, taps and input
+    /// channels in order, pixels outside a row skipped (no padding products at all).
+    fn naive(taps: &[Tap], o: &RowOut, fused: bool, old: &[f32], q: usize, ch: usize) -> f32 {
+        let mut acc = 0.0f32;
+        for t in taps {
+            let x = (q * t.stride) as isize + t.off;
+            if x < 0 || x >= t.w_in as isize {
+                continue;
+            }
+            for j in 0..t.cj {
+                let (a, w) = (t.row[x as usize * t.cj + j], t.w[j * o.cout + ch]);
+                acc = if fused { a.mul_add(w, acc) } else { a * w + acc };
+            }
+        }
+        let mut v = acc;
+        if let Some(b) = o.bias {
+            v += b[ch];
+        }
+        if o.accumulate {
+            v += old[(q * o.ostride + o.ophase) * o.cout + ch];
+        }
+        if o.relu { v.max(0.0) } else { v }
+    }
+
+    /// Every row length (shorter than, equal to and longer than each register block, so full,
+    /// overlapping-tail and short staged blocks all run), strides, offsets reaching past both
+    /// ends, channel counts and output modes: the bits of the one-product-at-a-time sum.
+    #[test]
+    fn conv_row_blocking_matches_the_naive_sum_bit_for_bit() {
+        let mut seed = 0;
+        for isa in [Isa::Avx512, Isa::Avx2, Isa::Scalar] {
+            let fused = isa.supported() != Isa::Scalar;
+            for (cout, cj) in [(8, 1), (8, 8), (16, 8), (32, 16), (40, 3), (1, 8), (4, 16)] {
+                for nq in [1, 3, 7, 12, 13, 16, 17, 25, 40] {
+                    for (stride, offs) in [(1, [-1isize, 0, 1]), (4, [-1, 2, 4]), (2, [-3, 0, 5])] {
+                        seed += 1;
+                        let w_in = nq * stride + 1;
+                        let rows: Vec<Vec<f32>> =
+                            (0..3).map(|i| rand_vec(w_in * cj, seed * 10 + i)).collect();
+                        let ws: Vec<Vec<f32>> =
+                            (0..3).map(|i| rand_vec(cj * cout, seed * 10 + 5 + i)).collect();
+                        let taps: Vec<Tap> = (0..3)
+                            .map(|i| Tap {
+                                row: &rows[i],
+                                w_in,
+                                cj,
+                                stride,
+                                off: offs[i],
+                                w: &ws[i],
+                            })
+                            .collect();
+                        let bias = rand_vec(cout, seed * 10 + 9);
+                        for (relu, accumulate) in [(true, false), (false, true)] {
+                            let o = RowOut {
+                                cout,
+                                nq,
+                                ostride: 2,
+                                ophase: 1,
+                                bias: Some(&bias),
+                                relu,
+                                accumulate,
+                            };
+                            let old = rand_vec((2 * nq + 1) * cout, seed);
+                            let mut out = old.clone();
+                            conv_row(isa, &taps, &o, &mut out);
+                            for q in 0..nq {
+                                for ch in 0..cout {
+                                    let want = naive(&taps, &o, fused, &old, q, ch);
+                                    let got = out[(2 * q + 1) * cout + ch];
+                                    assert_eq!(
+                                        got.to_bits(),
+                                        want.to_bits(),
+                                        "{isa:?} cout {cout} cj {cj} nq {nq} stride {stride} q {q} o {ch}"
+                                    );
+                                }
+                            }
+                            // Pixels between the slots (phase 0) are untouched.
+                            for q in 0..=nq {
+                                let px = &out[2 * q * cout..][..cout];
+                                assert_eq!(px, &old[2 * q * cout..][..cout]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

@@ -11,6 +11,7 @@ mod metrics;
 mod microkernel;
 mod optim;
 mod param;
+mod planar;
 mod pool;
 mod sequential;
 pub(crate) mod simd;

@@ -7,6 +7,7 @@
 use rayon::prelude::*;
 
 use super::error::{NnError, Result};
+use super::simd::{Isa, dispatch};
 use super::tensor::Nhwc;
 
 /// Window and stride of a max pooling.
@@ -39,19 +40,68 @@ pub(crate) fn max_pool_image(
 ) {
     let Some((ho, wo)) = s.out_size(h, w) else { return };
     debug_assert_eq!(out.len(), ho * wo * c);
+    pool_image(Isa::detect(), s, w, c, ho, wo, input, out);
+}
+
+dispatch! {
+    /// [`max_pool_image`] compiled for the CPU's vector instructions.
+    #[allow(clippy::too_many_arguments)]
+    fn pool_image(
+        s: PoolSpec,
+        w: usize,
+        c: usize,
+        ho: usize,
+        wo: usize,
+        input: &[f32],
+        out: &mut [f32],
+    ) => pool_image_generic
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pool_image_generic<const FMA: bool, const WIDE: bool>(
+    s: PoolSpec,
+    w: usize,
+    c: usize,
+    ho: usize,
+    wo: usize,
+    input: &[f32],
+    out: &mut [f32],
+) {
+    match c {
+        8 => pool_c::<8>(s, w, c, ho, wo, input, out),
+        16 => pool_c::<16>(s, w, c, ho, wo, input, out),
+        32 => pool_c::<32>(s, w, c, ho, wo, input, out),
+        64 => pool_c::<64>(s, w, c, ho, wo, input, out),
+        _ => pool_c::<0>(s, w, c, ho, wo, input, out),
+    }
+}
+
+/// The pooling loop for `C` channels (`c` when `C == 0`). The maximum is a select, `if v > m
+/// { v } else { m }` (a NaN input never replaces the running maximum, and of equal values the
+/// first is kept), which compiles to one vector `max` per pixel.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pool_c<const C: usize>(
+    s: PoolSpec,
+    w: usize,
+    c: usize,
+    ho: usize,
+    wo: usize,
+    input: &[f32],
+    out: &mut [f32],
+) {
+    let c = if C > 0 { C } else { c };
     for yo in 0..ho {
         for xo in 0..wo {
             let dst = &mut out[(yo * wo + xo) * c..][..c];
-            dst.iter_mut().for_each(|v| *v = f32::NEG_INFINITY);
+            dst.fill(f32::NEG_INFINITY);
             for dy in 0..s.k {
                 let y = yo * s.stride + dy;
-                for dx in 0..s.k {
-                    let x = xo * s.stride + dx;
-                    let src = &input[(y * w + x) * c..][..c];
+                let row = &input[(y * w + xo * s.stride) * c..][..s.k * c];
+                for src in row.chunks_exact(c) {
                     for (d, &v) in dst.iter_mut().zip(src) {
-                        if v > *d {
-                            *d = v;
-                        }
+                        *d = if v > *d { v } else { *d };
                     }
                 }
             }

@@ -11,19 +11,27 @@
 use super::conv::{Conv2dSpec, Geom, conv_forward_image, conv_forward_span, for_rows};
 use super::simd::Isa;
 
-/// Reusable masks of the sparse path.
+/// Reusable masks (one bit per pixel, rows padded to whole 64-bit words) and rows of the
+/// sparse path.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct SparseScratch {
-    dirty1: Vec<bool>,
-    dirty2: Vec<bool>,
-    hits: Vec<bool>,
-    tmp: Vec<bool>,
+    dirty1: Vec<u64>,
+    dirty2: Vec<u64>,
+    hits: Vec<u64>,
+    tmp: Vec<u64>,
     patch: Vec<f32>,
     centre: Vec<f32>,
+    const1: Vec<f32>,
+    const2: Vec<f32>,
 }
 
 /// Fraction of non-background pixels above which the dense path is used instead.
 const MAX_OCCUPANCY: f64 = 0.1;
+
+/// Clean gaps shorter than this between two dirty runs of a row are computed with them (one
+/// span instead of two): every pixel computed explicitly has the dense path's bits anyway, and
+/// short spans waste most of a register block.
+const MERGE_GAP: usize = 8;
 
 /// The output of a `same` 3×3 convolution at an interior pixel whose neighbourhood holds `v`
 /// in every pixel, computed by the dense kernel itself (bit-identical to it).
@@ -45,24 +53,88 @@ fn constant_response(
     sc.centre[4 * s.cout..5 * s.cout].to_vec()
 }
 
+/// 64-bit words per mask row of `w` pixels.
+fn words(w: usize) -> usize {
+    w.div_ceil(64)
+}
+
+/// The bits of the last word of a row that are pixels.
+fn last_word_mask(w: usize) -> u64 {
+    match w % 64 {
+        0 => !0,
+        r => (1u64 << r) - 1,
+    }
+}
+
 /// `dst[p]` = some pixel within Chebyshev distance 1 of `p` is set in `src`, or `p` is on the
-/// border ring (a separable 3×3 dilation: rows, then columns).
-fn dilate_with_border(src: &[bool], h: usize, w: usize, tmp: &mut Vec<bool>, dst: &mut Vec<bool>) {
+/// border ring (a separable 3×3 dilation of bit rows: words shifted with their neighbours'
+/// carry bits, then rows or-ed).
+fn dilate_with_border(src: &[u64], h: usize, w: usize, tmp: &mut Vec<u64>, dst: &mut Vec<u64>) {
+    let n = words(w);
+    let last = last_word_mask(w);
     tmp.clear();
-    tmp.resize(h * w, false);
-    for (s, d) in src.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
-        for x in 0..w {
-            d[x] = s[x] || (x > 0 && s[x - 1]) || (x + 1 < w && s[x + 1]);
+    tmp.resize(h * n, 0);
+    for (s, d) in src.chunks_exact(n).zip(tmp.chunks_exact_mut(n)) {
+        for i in 0..n {
+            let left = if i > 0 { s[i - 1] >> 63 } else { 0 };
+            let right = if i + 1 < n { s[i + 1] << 63 } else { 0 };
+            d[i] = s[i] | (s[i] << 1) | left | (s[i] >> 1) | right;
         }
-        d[0] = true;
-        d[w - 1] = true;
+        d[0] |= 1;
+        d[(w - 1) / 64] |= 1 << ((w - 1) % 64);
+        d[n - 1] &= last;
     }
     dst.clear();
-    dst.resize(h * w, true);
-    for y in 1..h - 1 {
-        for x in 0..w {
-            dst[y * w + x] = tmp[(y - 1) * w + x] || tmp[y * w + x] || tmp[(y + 1) * w + x];
+    dst.resize(h * n, 0);
+    for y in 0..h {
+        let row = &mut dst[y * n..][..n];
+        if y == 0 || y + 1 == h {
+            row.fill(!0);
+            row[n - 1] &= last;
+        } else {
+            for (i, d) in row.iter_mut().enumerate() {
+                *d = tmp[(y - 1) * n + i] | tmp[y * n + i] | tmp[(y + 1) * n + i];
+            }
         }
+    }
+}
+
+/// The first pixel at or after `from` whose bit is `want`, or `w`.
+fn next_bit(mask: &[u64], from: usize, w: usize, want: bool) -> usize {
+    let mut i = from / 64;
+    if from >= w {
+        return w;
+    }
+    let flip = if want { 0 } else { !0 };
+    let mut word = (mask[i] ^ flip) & (!0u64 << (from % 64));
+    loop {
+        if word != 0 {
+            return (i * 64 + word.trailing_zeros() as usize).min(w);
+        }
+        i += 1;
+        if i == mask.len() {
+            return w;
+        }
+        word = mask[i] ^ flip;
+    }
+}
+
+/// Calls `f(xa, xb)` for the runs of set bits of one mask row, in order, runs separated by
+/// fewer than [`MERGE_GAP`] clear pixels merged.
+fn dirty_runs(mask: &[u64], w: usize, mut f: impl FnMut(usize, usize)) {
+    let mut x = next_bit(mask, 0, w, true);
+    while x < w {
+        let mut end = next_bit(mask, x, w, false);
+        loop {
+            let next = next_bit(mask, end, w, true);
+            if next < w && next - end < MERGE_GAP {
+                end = next_bit(mask, next, w, false);
+            } else {
+                break;
+            }
+        }
+        f(x, end);
+        x = next_bit(mask, end, w, true);
     }
 }
 
@@ -85,11 +157,23 @@ pub(crate) fn sparse_first_layers(
         return false;
     }
     let v0 = input.iter().copied().fold(f32::INFINITY, f32::min);
+    if !v0.is_finite() {
+        return false;
+    }
+    let n = words(w);
     let mut hits = std::mem::take(&mut sc.hits);
     hits.clear();
-    hits.extend(input.iter().map(|&v| v != v0));
-    let count = hits.iter().filter(|&&b| b).count();
-    if count as f64 > MAX_OCCUPANCY * input.len() as f64 || !v0.is_finite() {
+    hits.resize(h * n, 0);
+    let mut count = 0usize;
+    for (row, bits) in input.chunks_exact(w).zip(hits.chunks_exact_mut(n)) {
+        for (i, chunk) in row.chunks(64).enumerate() {
+            let word =
+                chunk.iter().enumerate().fold(0u64, |m, (b, &v)| m | (u64::from(v != v0) << b));
+            bits[i] = word;
+            count += word.count_ones() as usize;
+        }
+    }
+    if count as f64 > MAX_OCCUPANCY * input.len() as f64 {
         sc.hits = hits;
         return false;
     }
@@ -103,33 +187,106 @@ pub(crate) fn sparse_first_layers(
     dilate_with_border(&dirty1, h, w, &mut tmp, &mut dirty2);
     sc.hits = hits;
     sc.tmp = tmp;
+    let mut const1 = std::mem::take(&mut sc.const1);
+    let mut const2 = std::mem::take(&mut sc.const2);
+    for (row, c) in [(&mut const1, &c1), (&mut const2, &c2)] {
+        row.clear();
+        (0..w).for_each(|_| row.extend_from_slice(c));
+    }
     let g = Geom { h, w, ho: h, wo: w };
     let [out1, out2] = outs;
     let layer = |s: &Conv2dSpec,
                  src: &[f32],
                  k: &[f32],
                  b: &[f32],
-                 c: &[f32],
-                 dirty: &[bool],
+                 crow: &[f32],
+                 dirty: &[u64],
                  out: &mut [f32]| {
-        for_rows(out, w * s.cout, par, |y, orow, taps| {
-            let mask = &dirty[y * w..][..w];
+        let c = s.cout;
+        for_rows(out, w * c, par, |y, orow, taps| {
             let mut x = 0;
-            while x < w {
-                let run = mask[x..].iter().take_while(|&&d| d == mask[x]).count();
-                let span = &mut orow[x * s.cout..(x + run) * s.cout];
-                if mask[x] {
-                    conv_forward_span(isa, s, g, src, k, b, y, x, span, taps);
-                } else {
-                    span.chunks_exact_mut(s.cout).for_each(|px| px.copy_from_slice(c));
-                }
-                x += run;
-            }
+            dirty_runs(&dirty[y * n..][..n], w, |xa, xb| {
+                orow[x * c..xa * c].copy_from_slice(&crow[x * c..xa * c]);
+                conv_forward_span(isa, s, g, src, k, b, y, xa, &mut orow[xa * c..xb * c], taps);
+                x = xb;
+            });
+            orow[x * c..].copy_from_slice(&crow[x * c..]);
         });
     };
-    layer(s1, input, k1, b1, &c1, &dirty1, out1);
-    layer(s2, out1, k2, b2, &c2, &dirty2, out2);
+    layer(s1, input, k1, b1, &const1, &dirty1, out1);
+    layer(s2, out1, k2, b2, &const2, &dirty2, out2);
     sc.dirty1 = dirty1;
     sc.dirty2 = dirty2;
+    sc.const1 = const1;
+    sc.const2 = const2;
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::tests::util::rand_vec;
+
+    /// Widths that are not whole mask words, hits on word boundaries, borders and corners, and
+    /// clusters closer than the merge gap: the sparse layers have the dense layers' bits.
+    #[test]
+    fn sparse_layers_match_dense_on_odd_widths() {
+        let isa = Isa::detect();
+        let (s1, s2) = (Conv2dSpec::same3x3(1, 8, true), Conv2dSpec::same3x3(8, 8, true));
+        let (k1, b1) = (rand_vec(9 * 8, 1), rand_vec(8, 2));
+        let (k2, b2) = (rand_vec(9 * 64, 3), rand_vec(8, 4));
+        for (h, w) in [(37, 100), (5, 130), (64, 64), (4, 40), (20, 65)] {
+            let mut x = vec![0.0f32; h * w];
+            for (y, c) in [(0, 0), (h / 2, 63), (h / 2, 64), (1, w - 1), (h - 1, w / 2), (h / 3, 5)]
+            {
+                if c < w {
+                    x[y * w + c] = 255.0;
+                }
+            }
+            x[(h / 2) * w + w.min(12) - 1] = 1.0;
+            let g = Geom { h, w, ho: h, wo: w };
+            let (mut d1, mut d2) = (vec![0.0; h * w * 8], vec![0.0; h * w * 8]);
+            conv_forward_image(isa, &s1, g, &x, &k1, &b1, &mut d1, false);
+            conv_forward_image(isa, &s2, g, &d1, &k2, &b2, &mut d2, false);
+            let (mut o1, mut o2) = (vec![f32::NAN; h * w * 8], vec![f32::NAN; h * w * 8]);
+            let mut sc = SparseScratch::default();
+            for par in [false, true] {
+                let ran = sparse_first_layers(
+                    isa,
+                    [&s1, &s2],
+                    h,
+                    w,
+                    &x,
+                    [(&k1, &b1), (&k2, &b2)],
+                    [&mut o1, &mut o2],
+                    &mut sc,
+                    par,
+                );
+                assert!(ran, "{h}x{w}");
+                let same =
+                    |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits());
+                assert!(same(&o1, &d1) && same(&o2, &d2), "{h}x{w} par {par}");
+            }
+        }
+    }
+
+    #[test]
+    fn dilation_sets_neighbours_and_the_border_ring() {
+        let (h, w) = (6, 70);
+        let mut src = vec![0u64; h * words(w)];
+        // Pixel (2, 63): its neighbours straddle the word boundary.
+        src[2 * 2] |= 1 << 63;
+        let (mut tmp, mut dst) = (Vec::new(), Vec::new());
+        dilate_with_border(&src, h, w, &mut tmp, &mut dst);
+        let bit = |y: usize, x: usize| dst[y * 2 + x / 64] >> (x % 64) & 1 == 1;
+        for y in 0..h {
+            for x in 0..w {
+                let near = y.abs_diff(2) <= 1 && x.abs_diff(63) <= 1;
+                let ring = y == 0 || y == h - 1 || x == 0 || x == w - 1;
+                assert_eq!(bit(y, x), near || ring, "({y}, {x})");
+            }
+        }
+        // No bits beyond the row's width.
+        assert!(dst.chunks(2).all(|r| r[1] >> (w - 64) == 0));
+    }
 }

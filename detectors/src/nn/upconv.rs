@@ -14,6 +14,7 @@
 use super::conv::{Geom, bias_grad_row, for_rows, relu_mask, transpose_kernel};
 use super::error::{NnError, Result};
 use super::microkernel::{RowOut, Tap, WgradRow, conv_row, wgrad_row};
+use super::planar;
 use super::simd::Isa;
 use super::tensor::Nhwc;
 
@@ -77,11 +78,29 @@ pub(crate) struct UpConvWeights {
     kskip: Vec<f32>,
     /// Its transpose `[3][3][cout][c_skip]`.
     kskip_t: Vec<f32>,
+    /// Per-lane weights of the planar kernel, when the shape is the one it handles.
+    lanes: planar::UpLaneWeights,
+    /// The kernel (bits) and shape the layouts were last built from.
+    source: Vec<f32>,
+    spec: Option<UpConvSpec>,
 }
 
 impl UpConvWeights {
-    /// Rebuilds every layout from `kernel`.
+    /// Rebuilds every layout from `kernel`, unless they were built from the same spec and
+    /// kernel bits (inference reuses them; comparing costs one pass over the kernel).
     pub(crate) fn prepare(&mut self, s: &UpConvSpec, kernel: &[f32]) {
+        let same_bits = self.source.len() == kernel.len()
+            && kernel
+                .iter()
+                .zip(&self.source)
+                .fold(0u32, |d, (a, b)| d | (a.to_bits() ^ b.to_bits()))
+                == 0;
+        if self.spec == Some(*s) && same_bits {
+            return;
+        }
+        self.spec = Some(*s);
+        self.source.clear();
+        self.source.extend_from_slice(kernel);
         let (cl, cs, co, ct) = (s.c_low, s.c_skip, s.cout, s.cin());
         self.kskip.resize(9 * cs * co, 0.0);
         for t in 0..9 {
@@ -108,6 +127,36 @@ impl UpConvWeights {
         let ks = std::mem::take(&mut self.ks);
         transpose_kernel(6, 6, cl, co, &ks, &mut self.kst);
         self.ks = ks;
+        if s.k == planar::UP_K && cl == planar::UP_CL && cs == 8 && co == 8 {
+            self.build_lanes(m);
+        }
+    }
+
+    /// The lane weights of [`planar::upconv_c8_row`] from the pre-summed kernels.
+    fn build_lanes(&mut self, m: usize) {
+        let (k, cl, co) = (planar::UP_K as isize, planar::UP_CL, 8);
+        let len = 6 * cl * co * 16;
+        self.lanes.first.resize(len, 0.0);
+        self.lanes.second.resize(len, 0.0);
+        for rr in 0..6 {
+            for l in 0..16 {
+                let rx = (l % 4) as isize;
+                let first = cell_range(rx, if rx == 0 { -1 } else { 0 }, k).expect("first cell");
+                let second = match rx {
+                    0 => cell_range(0, 0, k),
+                    3 => cell_range(3, 1, k),
+                    _ => None,
+                };
+                for j in 0..cl {
+                    for o in 0..co {
+                        let at = ((rr * cl + j) * co + o) * 16 + l;
+                        let at_ks = |cr: usize| (rr * 6 + cr) * m + j * co + o;
+                        self.lanes.first[at] = self.ks[at_ks(first)];
+                        self.lanes.second[at] = second.map_or(0.0, |cr| self.ks[at_ks(cr)]);
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -136,6 +185,36 @@ pub(crate) fn upconv_forward_image(
     let (k, h, w) = (s.k, s.k * hl, s.k * wl);
     let (lrow, srow, m) = (wl * s.c_low, w * s.c_skip, s.c_low * s.cout);
     let ms = s.c_skip * s.cout;
+    if planar::up_applies(isa, k, s.c_low, s.c_skip, s.cout) && !wts.lanes.first.is_empty() {
+        for_rows(out, w * s.cout, par, |y, orow, _| {
+            let (yi, ki) = (y as isize, k as isize);
+            let mut low_rows = [(0, 0); 2];
+            let mut nl = 0;
+            for yc in (yi - 1).div_euclid(ki)..=(yi + 1).div_euclid(ki) {
+                if yc < 0 || yc >= hl as isize {
+                    continue;
+                }
+                if let Some(rr) = cell_range(yi, yc, ki) {
+                    low_rows[nl] = (yc as usize, rr);
+                    nl += 1;
+                }
+            }
+            planar::upconv_c8_row(
+                &wts.lanes,
+                &wts.kskip,
+                hl,
+                wl,
+                low,
+                skip,
+                bias,
+                s.relu,
+                y,
+                &low_rows[..nl],
+                orow,
+            );
+        });
+        return;
+    }
     for_rows(out, w * s.cout, par, |y, orow, taps| {
         for rx in 0..k {
             taps.clear();

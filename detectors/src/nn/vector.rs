@@ -153,6 +153,15 @@ macro_rules! x86_vector {
     };
 }
 
+#[cfg(target_arch = "x86_64")]
+impl Z16 {
+    /// Wraps a register computed with intrinsics.
+    #[inline(always)]
+    pub(crate) fn from_raw(x: __m512) -> Self {
+        Z16(x)
+    }
+}
+
 x86_vector!(
     Z16,
     __m512,

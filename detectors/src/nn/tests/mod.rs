@@ -7,4 +7,4 @@ mod fd;
 mod golden;
 mod keras_io;
 mod unet_tests;
-mod util;
+pub(super) mod util;

@@ -1,0 +1,600 @@
+//! 3×3 `same` convolutions to 8 output channels, vectorised over x instead of over channels.
+//!
+//! The U-Net's full-resolution layers (256² with 8 channels) are the bulk of its arithmetic.
+//! Channels-last with 8 channels fills only a 256-bit register per pixel, and every
+//! multiply-add then needs its own broadcast load: on this CPU that pattern peaks near 40
+//! GFLOP/s a core. Here the three input rows of an output row are first copied channel by
+//! channel ("planar", zero-padded by one pixel on each side), so one 512-bit register holds 16
+//! consecutive pixels of one channel and one broadcast weight feeds 3 such registers: about
+//! 100 GFLOP/s a core. The output is written back channels-last, so nothing outside this file
+//! sees the layout.
+//!
+//! Every output value is the same sequence of fused multiply-adds as in
+//! [`crate::nn::microkernel`]'s channels-last block, in the same order (kernel rows, kernel
+//! columns, input channels), starting from `+0`; zero padding adds `±0` products, which leave
+//! a sum that is never `-0` unchanged. The bias add and ReLU are the same vector operations.
+//! So the results are bit-identical to the general path's.
+
+use std::cell::RefCell;
+
+use super::conv::{Conv2dSpec, Geom, Padding};
+use super::simd::Isa;
+
+/// Pixels per vector.
+const L: usize = 16;
+/// Output channels.
+const CO: usize = 8;
+
+thread_local! {
+    /// Planar copies of the three input rows of the current output row.
+    static ROWS: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Whether [`conv3x3_c8_span`] computes `s` with `isa`: a 3×3 `same` convolution to 8
+/// channels from 1, 8 or 16, on a CPU with AVX-512, over rows wide enough to fill vectors.
+pub(crate) fn applies(isa: Isa, s: &Conv2dSpec, g: Geom) -> bool {
+    isa.supported() == Isa::Avx512
+        && s.kh == 3
+        && s.kw == 3
+        && s.padding == Padding::Same
+        && s.cout == CO
+        && matches!(s.cin, 1 | 8 | 16)
+        && g.w >= L
+        && g.ho == g.h
+        && g.wo == g.w
+}
+
+/// Output pixels `xa .. xa + out.len() / 8` of output row `yo`, channels-last into `out`,
+/// bias and ReLU as `s` says. Only call where [`applies`] holds.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn conv3x3_c8_span(
+    s: &Conv2dSpec,
+    g: Geom,
+    input: &[f32],
+    kernel: &[f32],
+    bias: &[f32],
+    yo: usize,
+    xa: usize,
+    out: &mut [f32],
+) {
+    assert!(applies(Isa::detect(), s, g), "planar kernel called for an unsupported layer");
+    let n = out.len() / CO;
+    assert!(xa + n <= g.w && out.len() == n * CO);
+    assert!(kernel.len() >= 9 * s.cin * CO && bias.len() >= CO);
+    assert!(input.len() >= g.h * g.w * s.cin);
+    if n == 0 {
+        return;
+    }
+    ROWS.with_borrow_mut(|rows| {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `applies` checked that the CPU has AVX-512 (and FMA).
+        unsafe {
+            match s.cin {
+                1 => avx512::<1>(s, g, input, kernel, bias, yo, xa, out, rows),
+                8 => avx512::<8>(s, g, input, kernel, bias, yo, xa, out, rows),
+                _ => avx512::<16>(s, g, input, kernel, bias, yo, xa, out, rows),
+            }
+        }
+    });
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+fn avx512<const CIN: usize>(
+    s: &Conv2dSpec,
+    g: Geom,
+    input: &[f32],
+    kernel: &[f32],
+    bias: &[f32],
+    yo: usize,
+    xa: usize,
+    out: &mut [f32],
+    rows: &mut Vec<f32>,
+) {
+    let n = out.len() / CO;
+    let nv = n.div_ceil(L);
+    // Planar row: pixel i holds input column xa + i - 1; width nv * L + 2 covers every read.
+    let pw = nv * L + 2;
+    let plane = CIN * pw;
+    if rows.len() < 3 * plane {
+        rows.resize(3 * plane, 0.0);
+    }
+    let valid = fill_planes::<CIN>(g, input, yo, xa, pw, &mut rows[..3 * plane]);
+    // SAFETY: this function is compiled for AVX-512; every load reads planar pixels
+    // x0 + dx .. x0 + dx + L with x0 + L <= nv * L and dx <= 2, inside `pw`; kernel and bias
+    // reads are inside the lengths asserted by the caller.
+    unsafe {
+        let rp = rows.as_ptr();
+        let kp = kernel.as_ptr();
+        let mut stage = [0.0f32; 3 * L * CO];
+        let mut v0 = 0;
+        while v0 < nv {
+            let nb = (nv - v0).min(3);
+            let base = rp.add(v0 * L);
+            let acc = match nb {
+                3 => group::<CIN, 3>(base, kp, plane, pw, &valid),
+                2 => group::<CIN, 2>(base, kp, plane, pw, &valid),
+                _ => group::<CIN, 1>(base, kp, plane, pw, &valid),
+            };
+            finish(&acc, nb, v0, n, bias, s.relu, &mut stage, out);
+            v0 += nb;
+        }
+    }
+}
+
+/// Copies input rows `yo - 1 ..= yo + 1` (those that exist; the returned flags say which) into
+/// `rows` channel by channel: plane `dy`, channel `j`, planar pixel `i` holds input column
+/// `xa + i - 1`, zero outside the image.
+#[inline(always)]
+fn fill_planes<const CIN: usize>(
+    g: Geom,
+    input: &[f32],
+    yo: usize,
+    xa: usize,
+    pw: usize,
+    rows: &mut [f32],
+) -> [bool; 3] {
+    let plane = CIN * pw;
+    let mut valid = [false; 3];
+    for (dy, ok) in valid.iter_mut().enumerate() {
+        let Some(yi) = (yo + dy).checked_sub(1).filter(|&y| y < g.h) else { continue };
+        *ok = true;
+        let src = &input[yi * g.w * CIN..][..g.w * CIN];
+        let dst = &mut rows[dy * plane..][..plane];
+        let (c0, c1) = (xa.saturating_sub(1), (xa + pw - 1).min(g.w));
+        let (i0, i1) = (c0 + 1 - xa, c1 + 1 - xa);
+        for j in 0..CIN {
+            let plane_j = &mut dst[j * pw..][..pw];
+            plane_j[..i0].fill(0.0);
+            plane_j[i1..].fill(0.0);
+        }
+        if CIN == 1 {
+            dst[i0..i1].copy_from_slice(&src[c0..c1]);
+        } else {
+            for (k, px) in src[c0 * CIN..c1 * CIN].chunks_exact(CIN).enumerate() {
+                for (j, &v) in px.iter().enumerate() {
+                    dst[j * pw + i0 + k] = v;
+                }
+            }
+        }
+    }
+    valid
+}
+
+/// Adds the bias, applies ReLU and writes vectors `v0 .. v0 + nb` of pixels (those below `n`)
+/// channels-last into `out`.
+///
+/// # Safety
+/// AVX-512 code; `bias` holds 8 values.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn finish(
+    acc: &[[super::vector::Z16; 3]; CO],
+    nb: usize,
+    v0: usize,
+    n: usize,
+    bias: &[f32],
+    relu: bool,
+    stage: &mut [f32; 3 * L * CO],
+    out: &mut [f32],
+) {
+    use super::vector::{Vf, Z16};
+    // SAFETY: forwarded to the caller's guarantee; stage writes stay inside its 3 L 8 floats.
+    unsafe {
+        for (o, acco) in acc.iter().enumerate() {
+            let b = Z16::splat(*bias.get_unchecked(o));
+            for (v, &a) in acco.iter().enumerate().take(nb) {
+                let mut x = Z16::add(a, b);
+                if relu {
+                    x = Z16::relu(x);
+                }
+                x.store(stage.as_mut_ptr().add((o * 3 + v) * L));
+            }
+        }
+    }
+    let px0 = v0 * L;
+    let m = (n - px0).min(nb * L);
+    let dst = &mut out[px0 * CO..(px0 + m) * CO];
+    if m == 3 * L {
+        // A whole group: a fixed-size 8-way interleave, which vectorises.
+        let dst: &mut [f32; 3 * L * CO] = dst.try_into().expect("group");
+        for p in 0..3 * L {
+            for o in 0..CO {
+                dst[p * CO + o] = stage[o * 3 * L + p];
+            }
+        }
+    } else {
+        for (p, d) in dst.chunks_exact_mut(CO).enumerate() {
+            for (o, dv) in d.iter_mut().enumerate() {
+                *dv = stage[o * 3 * L + p];
+            }
+        }
+    }
+}
+
+/// The sums of one group of `NB` vectors of output pixels (the first at planar pixel 0 of
+/// `rows`) for the 8 channels, over the valid kernel rows, kernel columns and input channels in
+/// that order. Vectors past `NB` stay zero.
+///
+/// # Safety
+/// AVX-512 code; `rows` holds 3 planes of `CIN` rows of `pw` floats, each read at pixels
+/// `dx .. dx + NB * L` for `dx <= 2`; `k` holds the `[3][3][CIN][8]` kernel.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn group<const CIN: usize, const NB: usize>(
+    rows: *const f32,
+    k: *const f32,
+    plane: usize,
+    pw: usize,
+    valid: &[bool; 3],
+) -> [[super::vector::Z16; 3]; CO] {
+    use super::vector::{Vf, Z16};
+    // SAFETY: forwarded to the caller's guarantee.
+    unsafe {
+        let mut acc = [[Z16::zero(); 3]; CO];
+        for (dy, &ok) in valid.iter().enumerate() {
+            if !ok {
+                continue;
+            }
+            for dx in 0..3 {
+                let t = dy * 3 + dx;
+                for j in 0..CIN {
+                    let x = rows.add(dy * plane + j * pw + dx);
+                    accumulate::<NB>(&mut acc, x, k.add((t * CIN + j) * CO));
+                }
+            }
+        }
+        acc
+    }
+}
+
+/// `acc[o][b] += x[b] * w[o]` for `NB` vectors of pixels and the 8 channels.
+///
+/// # Safety
+/// AVX-512 code; `x` valid for `NB * L` floats, `w` for 8.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn accumulate<const NB: usize>(
+    acc: &mut [[super::vector::Z16; 3]; CO],
+    x: *const f32,
+    w: *const f32,
+) {
+    use super::vector::{Vf, Z16};
+    // SAFETY: forwarded to the caller's guarantee.
+    unsafe {
+        let mut xv = [Z16::zero(); NB];
+        for (b, v) in xv.iter_mut().enumerate() {
+            *v = Z16::load(x.add(b * L));
+        }
+        for (o, acco) in acc.iter_mut().enumerate() {
+            let wv = Z16::splat(*w.add(o));
+            for (b, &v) in xv.iter().enumerate() {
+                acco[b] = Z16::fma(v, wv, acco[b]);
+            }
+        }
+    }
+}
+
+/// Whether [`upconv_c8_row`] computes a fused decoder convolution: ×4 upsampling of 16
+/// channels, 8 skip channels, 8 output channels, on a CPU with AVX-512.
+pub(crate) fn up_applies(isa: Isa, k: usize, c_low: usize, c_skip: usize, cout: usize) -> bool {
+    isa.supported() == Isa::Avx512 && k == UP_K && c_low == UP_CL && c_skip == 8 && cout == CO
+}
+
+/// Upsampling factor of [`upconv_c8_row`].
+pub(crate) const UP_K: usize = 4;
+/// Low-resolution channels of [`upconv_c8_row`].
+pub(crate) const UP_CL: usize = 16;
+
+/// Per-lane weights of the upsampled part, `[6][UP_CL][8][16]` for each of the two cells an
+/// output pixel's kernel columns can fall on. In a vector of 16 output pixels, lane `l` has
+/// phase `rx = l % 4` inside its low-resolution cell `q`: its columns fall on cells `q - 1` and
+/// `q` (phase 0), `q` only (phases 1 and 2) or `q` and `q + 1` (phase 3); `first[rr]` holds the
+/// pre-summed kernel of the first of those cells and `second[rr]` of the second (zero where
+/// there is none), for kernel-row range `rr`.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct UpLaneWeights {
+    pub first: Vec<f32>,
+    pub second: Vec<f32>,
+}
+
+/// Output row `y` (`4 wl` pixels, channels-last, bias and ReLU as `relu` says) of the fused
+/// decoder convolution: the dense 3×3 convolution of the 8-channel `skip` (kernel `kskip`,
+/// `[3][3][8][8]`) followed, in the same sum, by the upsampled 16-channel `low` rows `low_rows`
+/// (`(cell row, kernel-row range)` in order) with the lane weights. Per output value the
+/// products are those of the channels-last path in its order (skip taps, then per low row the
+/// first and the second cell, input channels innermost), and a lane with no second cell adds
+/// `0 · 0`; so the bits are the channels-last path's. Only call where [`up_applies`] holds.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn upconv_c8_row(
+    lanes: &UpLaneWeights,
+    kskip: &[f32],
+    hl: usize,
+    wl: usize,
+    low: &[f32],
+    skip: &[f32],
+    bias: &[f32],
+    relu: bool,
+    y: usize,
+    low_rows: &[(usize, usize)],
+    out: &mut [f32],
+) {
+    assert!(up_applies(Isa::detect(), UP_K, UP_CL, 8, CO), "planar upconv on an unsupported CPU");
+    let (h, w) = (UP_K * hl, UP_K * wl);
+    assert!(out.len() == w * CO && skip.len() >= h * w * 8 && low.len() >= hl * wl * UP_CL);
+    assert!(kskip.len() >= 9 * 8 * CO && bias.len() >= CO && low_rows.len() <= 2);
+    assert!(lanes.first.len() >= 6 * UP_CL * CO * L && lanes.second.len() == lanes.first.len());
+    assert!(low_rows.iter().all(|&(yc, rr)| yc < hl && rr < 6));
+    ROWS.with_borrow_mut(|rows| {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `up_applies` checked that the CPU has AVX-512 (and FMA).
+        unsafe {
+            up_avx512(lanes, kskip, hl, wl, low, skip, bias, relu, y, low_rows, out, rows)
+        }
+    });
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+fn up_avx512(
+    lanes: &UpLaneWeights,
+    kskip: &[f32],
+    hl: usize,
+    wl: usize,
+    low: &[f32],
+    skip: &[f32],
+    bias: &[f32],
+    relu: bool,
+    y: usize,
+    low_rows: &[(usize, usize)],
+    out: &mut [f32],
+    rows: &mut Vec<f32>,
+) {
+    use std::arch::x86_64::*;
+    let (h, w) = (UP_K * hl, UP_K * wl);
+    let n = w;
+    let nv = n.div_ceil(L);
+    let pw = nv * L + 2;
+    let plane = 8 * pw;
+    // Low planes: cell i + 1 at planar index i + 1 (index 0 and those past wl are zero), read
+    // 16 at a time from index q0 = 4 v.
+    let lpw = wl + 18;
+    let lplane = UP_CL * lpw;
+    if rows.len() < 3 * plane + 2 * lplane {
+        rows.resize(3 * plane + 2 * lplane, 0.0);
+    }
+    let g = Geom { h, w, ho: h, wo: w };
+    let valid = fill_planes::<8>(g, skip, y, 0, pw, &mut rows[..3 * plane]);
+    for (r, &(yc, _)) in low_rows.iter().enumerate() {
+        let dst = &mut rows[3 * plane + r * lplane..][..lplane];
+        let src = &low[yc * wl * UP_CL..][..wl * UP_CL];
+        for j in 0..UP_CL {
+            let p = &mut dst[j * lpw..][..lpw];
+            p[0] = 0.0;
+            p[wl + 1..].fill(0.0);
+        }
+        for (c, px) in src.chunks_exact(UP_CL).enumerate() {
+            for (j, &v) in px.iter().enumerate() {
+                dst[j * lpw + c + 1] = v;
+            }
+        }
+    }
+    // SAFETY: compiled for AVX-512. Skip reads as in `avx512`; low reads 16 floats from index
+    // q0 = 4 v <= wl - 1 + ... < lpw - 16 of a plane; lane-weight reads inside the asserted
+    // table length.
+    unsafe {
+        // Lane l of a vector of 16 output pixels: cell l / 4, phase l % 4; the first cell is
+        // the pixel's own cell (planar index +1) except at phase 0 (its left neighbour, +0);
+        // the second is +1 at phase 0, +2 at phase 3, and none at phases 1 and 2.
+        let mut ia = [0i32; 16];
+        let mut ib = [0i32; 16];
+        let mut mb = 0u16;
+        for l in 0..16 {
+            let (c, rx) = ((l / 4) as i32, l % 4);
+            ia[l] = c + i32::from(rx != 0);
+            ib[l] = c + if rx == 0 { 1 } else { 2 };
+            if rx == 0 || rx == 3 {
+                mb |= 1 << l;
+            }
+        }
+        let ia = _mm512_loadu_si512(ia.as_ptr().cast());
+        let ib = _mm512_loadu_si512(ib.as_ptr().cast());
+        let rp = rows.as_ptr();
+        let lp = rp.add(3 * plane);
+        let kp = kskip.as_ptr();
+        let mut stage = [0.0f32; 3 * L * CO];
+        let mut v0 = 0;
+        while v0 < nv {
+            let nb = (nv - v0).min(3);
+            let base = rp.add(v0 * L);
+            let low0 = lp.add(v0 * L / UP_K);
+            let acc = match nb {
+                3 => up_group::<3>(
+                    base, kp, plane, pw, &valid, low0, lplane, lpw, low_rows, lanes, ia, ib, mb,
+                ),
+                2 => up_group::<2>(
+                    base, kp, plane, pw, &valid, low0, lplane, lpw, low_rows, lanes, ia, ib, mb,
+                ),
+                _ => up_group::<1>(
+                    base, kp, plane, pw, &valid, low0, lplane, lpw, low_rows, lanes, ia, ib, mb,
+                ),
+            };
+            finish(&acc, nb, v0, n, bias, relu, &mut stage, out);
+            v0 += nb;
+        }
+    }
+}
+
+/// The skip part ([`group`]) and then the upsampled part of one group of `NB` vectors.
+///
+/// # Safety
+/// AVX-512 code; as [`group`] for the skip planes; `low` points at the group's first low
+/// cell index in plane 0 of row 0, with `NB * 4 + 16` readable floats per low plane.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn up_group<const NB: usize>(
+    skip: *const f32,
+    kskip: *const f32,
+    plane: usize,
+    pw: usize,
+    valid: &[bool; 3],
+    low: *const f32,
+    lplane: usize,
+    lpw: usize,
+    low_rows: &[(usize, usize)],
+    lanes: &UpLaneWeights,
+    ia: std::arch::x86_64::__m512i,
+    ib: std::arch::x86_64::__m512i,
+    mb: u16,
+) -> [[super::vector::Z16; 3]; CO] {
+    use std::arch::x86_64::*;
+
+    use super::vector::{Vf, Z16};
+    // SAFETY: forwarded to the caller's guarantee.
+    unsafe {
+        let mut acc = group::<8, NB>(skip, kskip, plane, pw, valid);
+        for (r, &(_, rr)) in low_rows.iter().enumerate() {
+            for (second, table) in [(false, &lanes.first), (true, &lanes.second)] {
+                for j in 0..UP_CL {
+                    let src = low.add(r * lplane + j * lpw);
+                    let mut xv = [Z16::zero(); NB];
+                    for (b, v) in xv.iter_mut().enumerate() {
+                        let win = _mm512_loadu_ps(src.add(b * L / UP_K));
+                        let x = if second {
+                            _mm512_maskz_permutexvar_ps(mb, ib, win)
+                        } else {
+                            _mm512_permutexvar_ps(ia, win)
+                        };
+                        *v = Z16::from_raw(x);
+                    }
+                    let wrow = table.as_ptr().add((rr * UP_CL + j) * CO * L);
+                    for (o, acco) in acc.iter_mut().enumerate() {
+                        let wv = Z16::load(wrow.add(o * L));
+                        for (b, &v) in xv.iter().enumerate() {
+                            acco[b] = Z16::fma(v, wv, acco[b]);
+                        }
+                    }
+                }
+            }
+        }
+        acc
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::conv::conv_forward_span;
+    use crate::nn::tests::util::rand_vec;
+    use crate::nn::upconv::{UpConvSpec, UpConvWeights, upconv_forward_image};
+
+    /// Random values with about a third zeros (as after a ReLU).
+    fn relu_like(len: usize, seed: u64) -> Vec<f32> {
+        rand_vec(len, seed).into_iter().map(|v| v.max(-0.3) + 0.3).collect()
+    }
+
+    /// The planar kernel (AVX-512) and the channels-last kernel (AVX2; both fused) give the
+    /// same bits, over whole rows and over spans that start and end anywhere.
+    #[test]
+    fn dense_planar_has_the_channels_last_bits() {
+        if Isa::detect() != Isa::Avx512 {
+            return;
+        }
+        let mut seed = 100;
+        for cin in [1, 8, 16] {
+            for (h, w) in [(5, 16), (4, 37), (3, 256)] {
+                seed += 1;
+                let s = Conv2dSpec::same3x3(cin, CO, seed % 2 == 0);
+                let g = Geom { h, w, ho: h, wo: w };
+                let x = relu_like(h * w * cin, seed);
+                let (k, b) = (rand_vec(9 * cin * CO, seed + 1), rand_vec(CO, seed + 2));
+                for (xa, xb) in [(0, w), (0, 1), (w - 1, w), (1, w / 2 + 3), (w / 3, w - 2)] {
+                    for yo in 0..h {
+                        let mut got = vec![f32::NAN; (xb - xa) * CO];
+                        let mut want = got.clone();
+                        let mut taps = Vec::new();
+                        assert!(applies(Isa::Avx512, &s, g));
+                        conv_forward_span(
+                            Isa::Avx512,
+                            &s,
+                            g,
+                            &x,
+                            &k,
+                            &b,
+                            yo,
+                            xa,
+                            &mut got,
+                            &mut taps,
+                        );
+                        conv_forward_span(
+                            Isa::Avx2,
+                            &s,
+                            g,
+                            &x,
+                            &k,
+                            &b,
+                            yo,
+                            xa,
+                            &mut want,
+                            &mut taps,
+                        );
+                        let same = got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits());
+                        assert!(same, "cin {cin} {h}x{w} row {yo} span {xa}..{xb}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The planar decoder kernel and the channels-last one give the same bits.
+    #[test]
+    fn upconv_planar_has_the_channels_last_bits() {
+        if Isa::detect() != Isa::Avx512 {
+            return;
+        }
+        let s = UpConvSpec { k: 4, c_low: 16, c_skip: 8, cout: 8, low_first: true, relu: true };
+        for (hl, wl, seed) in [(4, 4, 1), (3, 9, 2), (2, 16, 3), (1, 1, 4)] {
+            let (h, w) = (4 * hl, 4 * wl);
+            let low = relu_like(hl * wl * 16, seed);
+            let skip = relu_like(h * w * 8, seed + 10);
+            let kernel = rand_vec(s.kernel_len(), seed + 20);
+            let bias = rand_vec(8, seed + 30);
+            let mut wts = UpConvWeights::default();
+            wts.prepare(&s, &kernel);
+            let mut got = vec![f32::NAN; h * w * 8];
+            let mut want = got.clone();
+            for par in [false, true] {
+                upconv_forward_image(
+                    Isa::Avx512,
+                    &s,
+                    &wts,
+                    hl,
+                    wl,
+                    &low,
+                    &skip,
+                    &bias,
+                    &mut got,
+                    par,
+                );
+                upconv_forward_image(
+                    Isa::Avx2,
+                    &s,
+                    &wts,
+                    hl,
+                    wl,
+                    &low,
+                    &skip,
+                    &bias,
+                    &mut want,
+                    par,
+                );
+                let same = got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits());
+                assert!(same, "{hl}x{wl} par {par}");
+            }
+        }
+    }
+}
