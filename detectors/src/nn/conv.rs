@@ -354,6 +354,12 @@ pub(crate) fn conv_input_grad_image(
     accumulate: bool,
     par: bool,
 ) {
+    if planar::grad_applies(isa, s, g) {
+        for_rows(grad_in, g.w * s.cin, par, |yi, irow, _| {
+            planar::conv3x3_c8_grad_row(s, g, grad_out, kt, yi, accumulate, irow);
+        });
+        return;
+    }
     let (pt, pl) = s.pads();
     let o =
         RowOut { cout: s.cin, nq: g.w, ostride: 1, ophase: 0, bias: None, relu: false, accumulate };

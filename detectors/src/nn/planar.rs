@@ -44,6 +44,26 @@ pub(crate) fn applies(isa: Isa, s: &Conv2dSpec, g: Geom) -> bool {
         && g.wo == g.w
 }
 
+/// Whether [`conv3x3_c8_grad_span`] computes the input gradient of `s` with `isa`: `s` is a
+/// 3×3 `same` convolution from 8 channels to 1, 8 or 16, on a CPU with AVX-512.
+pub(crate) fn grad_applies(isa: Isa, s: &Conv2dSpec, g: Geom) -> bool {
+    let t = Conv2dSpec { cin: s.cout, cout: s.cin, ..*s };
+    applies(isa, &t, g)
+}
+
+/// One planar 3×3 convolution row: `kernel` holds 9 matrices `[cin][8]`; tap `t = 3 dy + dx`
+/// reads source row `yo + dy - 1` and column `x + dx - 1`, or, `flipped`, row `yo + 1 - dy`
+/// and column `x + 1 - dx` (the input gradient of a convolution, with its transposed
+/// kernel). Taps run in `t` order, as in the channels-last path.
+struct PlanarConv<'a> {
+    cin: usize,
+    kernel: &'a [f32],
+    flipped: bool,
+    bias: Option<&'a [f32]>,
+    relu: bool,
+    accumulate: bool,
+}
+
 /// Output pixels `xa .. xa + out.len() / 8` of output row `yo`, channels-last into `out`,
 /// bias and ReLU as `s` says. Only call where [`applies`] holds.
 #[allow(clippy::too_many_arguments)]
@@ -58,21 +78,52 @@ pub(crate) fn conv3x3_c8_span(
     out: &mut [f32],
 ) {
     assert!(applies(Isa::detect(), s, g), "planar kernel called for an unsupported layer");
+    let c = PlanarConv {
+        cin: s.cin,
+        kernel,
+        flipped: false,
+        bias: Some(bias),
+        relu: s.relu,
+        accumulate: false,
+    };
+    run(&c, g, input, yo, xa, out);
+}
+
+/// Row `yi` of the input gradient of `s` from the (ReLU-masked) output gradient `grad_out`
+/// and the transposed kernel `kt` (`[3][3][cout][cin]`), written or added (`accumulate`)
+/// channels-last into `out`. Only call where [`grad_applies`] holds.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn conv3x3_c8_grad_row(
+    s: &Conv2dSpec,
+    g: Geom,
+    grad_out: &[f32],
+    kt: &[f32],
+    yi: usize,
+    accumulate: bool,
+    out: &mut [f32],
+) {
+    assert!(grad_applies(Isa::detect(), s, g), "planar gradient for an unsupported layer");
+    let c =
+        PlanarConv { cin: s.cout, kernel: kt, flipped: true, bias: None, relu: false, accumulate };
+    run(&c, g, grad_out, yi, 0, out);
+}
+
+fn run(c: &PlanarConv, g: Geom, input: &[f32], yo: usize, xa: usize, out: &mut [f32]) {
     let n = out.len() / CO;
     assert!(xa + n <= g.w && out.len() == n * CO);
-    assert!(kernel.len() >= 9 * s.cin * CO && bias.len() >= CO);
-    assert!(input.len() >= g.h * g.w * s.cin);
+    assert!(c.kernel.len() >= 9 * c.cin * CO && c.bias.is_none_or(|b| b.len() >= CO));
+    assert!(input.len() >= g.h * g.w * c.cin);
     if n == 0 {
         return;
     }
     ROWS.with_borrow_mut(|rows| {
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `applies` checked that the CPU has AVX-512 (and FMA).
+        // SAFETY: the callers checked that the CPU has AVX-512 (and FMA).
         unsafe {
-            match s.cin {
-                1 => avx512::<1>(s, g, input, kernel, bias, yo, xa, out, rows),
-                8 => avx512::<8>(s, g, input, kernel, bias, yo, xa, out, rows),
-                _ => avx512::<16>(s, g, input, kernel, bias, yo, xa, out, rows),
+            match c.cin {
+                1 => avx512::<1>(c, g, input, yo, xa, out, rows),
+                8 => avx512::<8>(c, g, input, yo, xa, out, rows),
+                _ => avx512::<16>(c, g, input, yo, xa, out, rows),
             }
         }
     });
@@ -80,13 +131,10 @@ pub(crate) fn conv3x3_c8_span(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-#[allow(clippy::too_many_arguments)]
 fn avx512<const CIN: usize>(
-    s: &Conv2dSpec,
+    c: &PlanarConv,
     g: Geom,
     input: &[f32],
-    kernel: &[f32],
-    bias: &[f32],
     yo: usize,
     xa: usize,
     out: &mut [f32],
@@ -101,26 +149,71 @@ fn avx512<const CIN: usize>(
         rows.resize(3 * plane, 0.0);
     }
     let valid = fill_planes::<CIN>(g, input, yo, xa, pw, &mut rows[..3 * plane]);
+    let (taps, nt) = if c.flipped {
+        flipped_taps::<CIN>(&valid, plane)
+    } else {
+        forward_taps::<CIN>(&valid, plane)
+    };
+    let taps = &taps[..nt];
     // SAFETY: this function is compiled for AVX-512; every load reads planar pixels
-    // x0 + dx .. x0 + dx + L with x0 + L <= nv * L and dx <= 2, inside `pw`; kernel and bias
-    // reads are inside the lengths asserted by the caller.
+    // x0 + off .. x0 + off + L with x0 + L <= nv * L and off <= 2, inside `pw`; kernel and bias
+    // reads are inside the lengths asserted by `run`.
     unsafe {
         let rp = rows.as_ptr();
-        let kp = kernel.as_ptr();
+        let kp = c.kernel.as_ptr();
         let mut stage = [0.0f32; 3 * L * CO];
         let mut v0 = 0;
         while v0 < nv {
             let nb = (nv - v0).min(3);
             let base = rp.add(v0 * L);
             let acc = match nb {
-                3 => group::<CIN, 3>(base, kp, plane, pw, &valid),
-                2 => group::<CIN, 2>(base, kp, plane, pw, &valid),
-                _ => group::<CIN, 1>(base, kp, plane, pw, &valid),
+                3 => group::<CIN, 3>(base, kp, pw, taps),
+                2 => group::<CIN, 2>(base, kp, pw, taps),
+                _ => group::<CIN, 1>(base, kp, pw, taps),
             };
-            finish(&acc, nb, v0, n, bias, s.relu, &mut stage, out);
+            finish(&acc, nb, v0, n, c.bias, c.relu, c.accumulate, &mut stage, out);
             v0 += nb;
         }
     }
+}
+
+/// Planar taps in kernel order, `(plane offset + column offset, 0, weight offset)`, of a
+/// convolution: tap `3 dy + dx` reads plane `dy` at column offset `dx`.
+fn forward_taps<const CIN: usize>(
+    valid: &[bool; 3],
+    plane: usize,
+) -> ([(usize, usize, usize); 9], usize) {
+    taps_of::<CIN>(valid, plane, false)
+}
+
+/// As [`forward_taps`] for an input gradient: tap `3 dy + dx` reads plane `2 - dy` at column
+/// offset `2 - dx`.
+fn flipped_taps<const CIN: usize>(
+    valid: &[bool; 3],
+    plane: usize,
+) -> ([(usize, usize, usize); 9], usize) {
+    taps_of::<CIN>(valid, plane, true)
+}
+
+fn taps_of<const CIN: usize>(
+    valid: &[bool; 3],
+    plane: usize,
+    flipped: bool,
+) -> ([(usize, usize, usize); 9], usize) {
+    let mut taps = [(0usize, 0usize, 0usize); 9];
+    let mut nt = 0;
+    for dy in 0..3 {
+        let p = if flipped { 2 - dy } else { dy };
+        if !valid[p] {
+            continue;
+        }
+        for dx in 0..3 {
+            let off = if flipped { 2 - dx } else { dx };
+            taps[nt] = (p * plane + off, 0, (dy * 3 + dx) * CIN * CO);
+            nt += 1;
+        }
+    }
+    (taps, nt)
 }
 
 /// Copies input rows `yo - 1 ..= yo + 1` (those that exist; the returned flags say which) into
@@ -162,8 +255,9 @@ fn fill_planes<const CIN: usize>(
     valid
 }
 
-/// Adds the bias, applies ReLU and writes vectors `v0 .. v0 + nb` of pixels (those below `n`)
-/// channels-last into `out`.
+/// Adds the bias, applies ReLU and writes (or, `accumulate`, adds to what `out` holds, before
+/// the ReLU, as the channels-last store does) vectors `v0 .. v0 + nb` of pixels (those below
+/// `n`) channels-last into `out`.
 ///
 /// # Safety
 /// AVX-512 code; `bias` holds 8 values.
@@ -175,8 +269,9 @@ unsafe fn finish(
     nb: usize,
     v0: usize,
     n: usize,
-    bias: &[f32],
+    bias: Option<&[f32]>,
     relu: bool,
+    accumulate: bool,
     stage: &mut [f32; 3 * L * CO],
     out: &mut [f32],
 ) {
@@ -184,10 +279,12 @@ unsafe fn finish(
     // SAFETY: forwarded to the caller's guarantee; stage writes stay inside its 3 L 8 floats.
     unsafe {
         for (o, acco) in acc.iter().enumerate() {
-            let b = Z16::splat(*bias.get_unchecked(o));
             for (v, &a) in acco.iter().enumerate().take(nb) {
-                let mut x = Z16::add(a, b);
-                if relu {
+                let mut x = a;
+                if let Some(b) = bias {
+                    x = Z16::add(x, Z16::splat(*b.get_unchecked(o)));
+                }
+                if relu && !accumulate {
                     x = Z16::relu(x);
                 }
                 x.store(stage.as_mut_ptr().add((o * 3 + v) * L));
@@ -197,7 +294,15 @@ unsafe fn finish(
     let px0 = v0 * L;
     let m = (n - px0).min(nb * L);
     let dst = &mut out[px0 * CO..(px0 + m) * CO];
-    if m == 3 * L {
+    if accumulate {
+        // `max(x, 0)` as the vector ReLU computes it (a NaN or a zero gives +0).
+        let act = |x: f32| if relu { if x > 0.0 { x } else { 0.0 } } else { x };
+        for (p, d) in dst.chunks_exact_mut(CO).enumerate() {
+            for (o, dv) in d.iter_mut().enumerate() {
+                *dv = act(stage[o * 3 * L + p] + *dv);
+            }
+        }
+    } else if m == 3 * L {
         // A whole group: a fixed-size 8-way interleave, which vectorises.
         let dst: &mut [f32; 3 * L * CO] = dst.try_into().expect("group");
         for p in 0..3 * L {
@@ -215,35 +320,27 @@ unsafe fn finish(
 }
 
 /// The sums of one group of `NB` vectors of output pixels (the first at planar pixel 0 of
-/// `rows`) for the 8 channels, over the valid kernel rows, kernel columns and input channels in
-/// that order. Vectors past `NB` stay zero.
+/// `rows`) for the 8 channels, over `taps` (`(plane offset + column offset, _, weight
+/// offset)`) in order and the input channels. Vectors past `NB` stay zero.
 ///
 /// # Safety
-/// AVX-512 code; `rows` holds 3 planes of `CIN` rows of `pw` floats, each read at pixels
-/// `dx .. dx + NB * L` for `dx <= 2`; `k` holds the `[3][3][CIN][8]` kernel.
+/// AVX-512 code; each tap's `CIN` planar rows of `pw` floats are readable for `NB * L` floats
+/// from its offset, and `k` holds the tap's `[CIN][8]` matrix at its weight offset.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn group<const CIN: usize, const NB: usize>(
     rows: *const f32,
     k: *const f32,
-    plane: usize,
     pw: usize,
-    valid: &[bool; 3],
+    taps: &[(usize, usize, usize)],
 ) -> [[super::vector::Z16; 3]; CO] {
     use super::vector::{Vf, Z16};
     // SAFETY: forwarded to the caller's guarantee.
     unsafe {
         let mut acc = [[Z16::zero(); 3]; CO];
-        for (dy, &ok) in valid.iter().enumerate() {
-            if !ok {
-                continue;
-            }
-            for dx in 0..3 {
-                let t = dy * 3 + dx;
-                for j in 0..CIN {
-                    let x = rows.add(dy * plane + j * pw + dx);
-                    accumulate::<NB>(&mut acc, x, k.add((t * CIN + j) * CO));
-                }
+        for &(at, _, wt) in taps {
+            for j in 0..CIN {
+                accumulate::<NB>(&mut acc, rows.add(at + j * pw), k.add(wt + j * CO));
             }
         }
         acc
@@ -368,6 +465,8 @@ fn up_avx512(
     }
     let g = Geom { h, w, ho: h, wo: w };
     let valid = fill_planes::<8>(g, skip, y, 0, pw, &mut rows[..3 * plane]);
+    let skip_taps = forward_taps::<8>(&valid, plane);
+    let skip_taps = &skip_taps.0[..skip_taps.1];
     for (r, &(yc, _)) in low_rows.iter().enumerate() {
         let dst = &mut rows[3 * plane + r * lplane..][..lplane];
         let src = &low[yc * wl * UP_CL..][..wl * UP_CL];
@@ -413,16 +512,16 @@ fn up_avx512(
             let low0 = lp.add(v0 * L / UP_K);
             let acc = match nb {
                 3 => up_group::<3>(
-                    base, kp, plane, pw, &valid, low0, lplane, lpw, low_rows, lanes, ia, ib, mb,
+                    base, kp, pw, skip_taps, low0, lplane, lpw, low_rows, lanes, ia, ib, mb,
                 ),
                 2 => up_group::<2>(
-                    base, kp, plane, pw, &valid, low0, lplane, lpw, low_rows, lanes, ia, ib, mb,
+                    base, kp, pw, skip_taps, low0, lplane, lpw, low_rows, lanes, ia, ib, mb,
                 ),
                 _ => up_group::<1>(
-                    base, kp, plane, pw, &valid, low0, lplane, lpw, low_rows, lanes, ia, ib, mb,
+                    base, kp, pw, skip_taps, low0, lplane, lpw, low_rows, lanes, ia, ib, mb,
                 ),
             };
-            finish(&acc, nb, v0, n, bias, relu, &mut stage, out);
+            finish(&acc, nb, v0, n, Some(bias), relu, false, &mut stage, out);
             v0 += nb;
         }
     }
@@ -439,9 +538,8 @@ fn up_avx512(
 unsafe fn up_group<const NB: usize>(
     skip: *const f32,
     kskip: *const f32,
-    plane: usize,
     pw: usize,
-    valid: &[bool; 3],
+    skip_taps: &[(usize, usize, usize)],
     low: *const f32,
     lplane: usize,
     lpw: usize,
@@ -456,7 +554,7 @@ unsafe fn up_group<const NB: usize>(
     use super::vector::{Vf, Z16};
     // SAFETY: forwarded to the caller's guarantee.
     unsafe {
-        let mut acc = group::<8, NB>(skip, kskip, plane, pw, valid);
+        let mut acc = group::<8, NB>(skip, kskip, pw, skip_taps);
         for (r, &(_, rr)) in low_rows.iter().enumerate() {
             for (second, table) in [(false, &lanes.first), (true, &lanes.second)] {
                 for j in 0..UP_CL {
@@ -488,9 +586,11 @@ unsafe fn up_group<const NB: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nn::conv::conv_forward_span;
+    use crate::nn::conv::{conv_forward_span, conv_input_grad_image};
     use crate::nn::tests::util::rand_vec;
-    use crate::nn::upconv::{UpConvSpec, UpConvWeights, upconv_forward_image};
+    use crate::nn::upconv::{
+        UpConvSpec, UpConvWeights, upconv_forward_image, upconv_input_grad_image,
+    };
 
     /// Random values with about a third zeros (as after a ReLU).
     fn relu_like(len: usize, seed: u64) -> Vec<f32> {
@@ -550,6 +650,52 @@ mod tests {
         }
     }
 
+    /// The planar input gradient and the channels-last one give the same bits, written and
+    /// accumulated.
+    #[test]
+    fn input_gradient_planar_has_the_channels_last_bits() {
+        if Isa::detect() != Isa::Avx512 {
+            return;
+        }
+        let mut seed = 300;
+        for cout in [1, 8, 16] {
+            for (h, w) in [(5, 16), (4, 37), (2, 64)] {
+                seed += 1;
+                let s = Conv2dSpec::same3x3(CO, cout, true);
+                let g = Geom { h, w, ho: h, wo: w };
+                let grad = relu_like(h * w * cout, seed);
+                let kt = rand_vec(9 * cout * CO, seed + 1);
+                assert!(grad_applies(Isa::Avx512, &s, g));
+                for accumulate in [false, true] {
+                    let mut got = rand_vec(h * w * CO, seed + 2);
+                    let mut want = got.clone();
+                    conv_input_grad_image(
+                        Isa::Avx512,
+                        &s,
+                        g,
+                        &grad,
+                        &kt,
+                        &mut got,
+                        accumulate,
+                        true,
+                    );
+                    conv_input_grad_image(
+                        Isa::Avx2,
+                        &s,
+                        g,
+                        &grad,
+                        &kt,
+                        &mut want,
+                        accumulate,
+                        false,
+                    );
+                    let same = got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits());
+                    assert!(same, "cout {cout} {h}x{w} accumulate {accumulate}");
+                }
+            }
+        }
+    }
+
     /// The planar decoder kernel and the channels-last one give the same bits.
     #[test]
     fn upconv_planar_has_the_channels_last_bits() {
@@ -595,6 +741,25 @@ mod tests {
                 let same = got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits());
                 assert!(same, "{hl}x{wl} par {par}");
             }
+            // The skip channels' input gradient.
+            let g = relu_like(h * w * 8, seed + 40);
+            let mut a = rand_vec(h * w * 8, seed + 50);
+            let mut b = a.clone();
+            for (isa, gs) in [(Isa::Avx512, &mut a), (Isa::Avx2, &mut b)] {
+                upconv_input_grad_image(
+                    isa,
+                    &s,
+                    &wts,
+                    hl,
+                    wl,
+                    &g,
+                    None,
+                    Some(gs),
+                    [false, true],
+                    true,
+                );
+            }
+            assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()), "{hl}x{wl} grad");
         }
     }
 }

@@ -20,7 +20,6 @@ pub(crate) struct SparseScratch {
     hits: Vec<u64>,
     tmp: Vec<u64>,
     patch: Vec<f32>,
-    centre: Vec<f32>,
     const1: Vec<f32>,
     const2: Vec<f32>,
 }
@@ -33,24 +32,47 @@ const MAX_OCCUPANCY: f64 = 0.1;
 /// short spans waste most of a register block.
 const MERGE_GAP: usize = 8;
 
-/// The output of a `same` 3×3 convolution at an interior pixel whose neighbourhood holds `v`
-/// in every pixel, computed by the dense kernel itself (bit-identical to it).
-fn constant_response(
+/// Side of the all-background patch the constant rows are read from: its middle row has, at
+/// both ends, the values of pixels next to the left and right borders (one or two columns in)
+/// and, in the middle, the interior value, none of them touched by the top or bottom border.
+const PATCH: usize = 7;
+
+/// The first two layers' outputs on an all-`v0` `PATCH × PATCH` image, computed by the dense
+/// kernels themselves (so with their bits): row `PATCH / 2` of each, `PATCH * cout` values.
+#[allow(clippy::too_many_arguments)]
+fn patch_rows(
     isa: Isa,
-    s: &Conv2dSpec,
-    v: &[f32],
-    k: &[f32],
-    b: &[f32],
+    [s1, s2]: [&Conv2dSpec; 2],
+    v0: f32,
+    [(k1, b1), (k2, b2)]: [(&[f32], &[f32]); 2],
     sc: &mut SparseScratch,
-) -> Vec<f32> {
+) -> (Vec<f32>, Vec<f32>) {
+    let g = Geom { h: PATCH, w: PATCH, ho: PATCH, wo: PATCH };
     sc.patch.clear();
-    for _ in 0..9 {
-        sc.patch.extend_from_slice(v);
+    sc.patch.resize(PATCH * PATCH, v0);
+    let mut l1 = vec![0.0; PATCH * PATCH * s1.cout];
+    let mut l2 = vec![0.0; PATCH * PATCH * s2.cout];
+    conv_forward_image(isa, s1, g, &sc.patch, k1, b1, &mut l1, false);
+    conv_forward_image(isa, s2, g, &l1, k2, b2, &mut l2, false);
+    let mid = |v: &[f32], c: usize| v[PATCH / 2 * PATCH * c..][..PATCH * c].to_vec();
+    (mid(&l1, s1.cout), mid(&l2, s2.cout))
+}
+
+/// A constant row of `w` pixels: the interior value of `patch` (a middle patch row), and, when
+/// `edges` > 0, its first and last `edges` pixels at the row's ends.
+fn constant_row(patch: &[f32], c: usize, w: usize, edges: usize, row: &mut Vec<f32>) {
+    let interior = &patch[PATCH / 2 * c..][..c];
+    row.clear();
+    for x in 0..w {
+        let p = if x < edges {
+            x
+        } else if x + edges >= w {
+            PATCH - (w - x)
+        } else {
+            PATCH / 2
+        };
+        row.extend_from_slice(if p == PATCH / 2 { interior } else { &patch[p * c..][..c] });
     }
-    sc.centre.resize(9 * s.cout, 0.0);
-    let g = Geom { h: 3, w: 3, ho: 3, wo: 3 };
-    conv_forward_image(isa, s, g, &sc.patch, k, b, &mut sc.centre, false);
-    sc.centre[4 * s.cout..5 * s.cout].to_vec()
 }
 
 /// 64-bit words per mask row of `w` pixels.
@@ -66,10 +88,17 @@ fn last_word_mask(w: usize) -> u64 {
     }
 }
 
-/// `dst[p]` = some pixel within Chebyshev distance 1 of `p` is set in `src`, or `p` is on the
-/// border ring (a separable 3×3 dilation of bit rows: words shifted with their neighbours'
-/// carry bits, then rows or-ed).
-fn dilate_with_border(src: &[u64], h: usize, w: usize, tmp: &mut Vec<u64>, dst: &mut Vec<u64>) {
+/// `dst[p]` = some pixel within Chebyshev distance 1 of `p` is set in `src`, or `p` is in the
+/// first or last row, or (`ring_cols`) the first or last column (a separable 3×3 dilation of
+/// bit rows: words shifted with their neighbours' carry bits, then rows or-ed).
+fn dilate_with_border(
+    src: &[u64],
+    h: usize,
+    w: usize,
+    ring_cols: bool,
+    tmp: &mut Vec<u64>,
+    dst: &mut Vec<u64>,
+) {
     let n = words(w);
     let last = last_word_mask(w);
     tmp.clear();
@@ -80,8 +109,10 @@ fn dilate_with_border(src: &[u64], h: usize, w: usize, tmp: &mut Vec<u64>, dst: 
             let right = if i + 1 < n { s[i + 1] << 63 } else { 0 };
             d[i] = s[i] | (s[i] << 1) | left | (s[i] >> 1) | right;
         }
-        d[0] |= 1;
-        d[(w - 1) / 64] |= 1 << ((w - 1) % 64);
+        if ring_cols {
+            d[0] |= 1;
+            d[(w - 1) / 64] |= 1 << ((w - 1) % 64);
+        }
         d[n - 1] &= last;
     }
     dst.clear();
@@ -178,21 +209,23 @@ pub(crate) fn sparse_first_layers(
         return false;
     }
     let ((k1, b1), (k2, b2)) = (params[0], params[1]);
-    let c1 = constant_response(isa, s1, &[v0], k1, b1, sc);
-    let c2 = constant_response(isa, s2, &c1, k2, b2, sc);
+    let (p1, p2) = patch_rows(isa, specs, v0, params, sc);
+    // Pixels next to the left and right borders (and not near a hit or the top or bottom) are
+    // one constant per column too, read from the patch; on images too small for that, the
+    // border columns are computed.
+    let edge_constants = h >= PATCH && w >= PATCH;
     let mut dirty1 = std::mem::take(&mut sc.dirty1);
     let mut dirty2 = std::mem::take(&mut sc.dirty2);
     let mut tmp = std::mem::take(&mut sc.tmp);
-    dilate_with_border(&hits, h, w, &mut tmp, &mut dirty1);
-    dilate_with_border(&dirty1, h, w, &mut tmp, &mut dirty2);
+    dilate_with_border(&hits, h, w, !edge_constants, &mut tmp, &mut dirty1);
+    dilate_with_border(&dirty1, h, w, !edge_constants, &mut tmp, &mut dirty2);
     sc.hits = hits;
     sc.tmp = tmp;
     let mut const1 = std::mem::take(&mut sc.const1);
     let mut const2 = std::mem::take(&mut sc.const2);
-    for (row, c) in [(&mut const1, &c1), (&mut const2, &c2)] {
-        row.clear();
-        (0..w).for_each(|_| row.extend_from_slice(c));
-    }
+    let edges = |n: usize| if edge_constants { n } else { 0 };
+    constant_row(&p1, s1.cout, w, edges(1), &mut const1);
+    constant_row(&p2, s2.cout, w, edges(2), &mut const2);
     let g = Geom { h, w, ho: h, wo: w };
     let [out1, out2] = outs;
     let layer = |s: &Conv2dSpec,
@@ -237,9 +270,17 @@ mod tests {
         let (k2, b2) = (rand_vec(9 * 64, 3), rand_vec(8, 4));
         for (h, w) in [(37, 100), (5, 130), (64, 64), (4, 40), (20, 65)] {
             let mut x = vec![0.0f32; h * w];
-            for (y, c) in [(0, 0), (h / 2, 63), (h / 2, 64), (1, w - 1), (h - 1, w / 2), (h / 3, 5)]
-            {
-                if c < w {
+            for (y, c) in [
+                (0, 0),
+                (h / 2, 63),
+                (h / 2, 64),
+                (1, w - 1),
+                (h - 1, w / 2),
+                (h / 3, 5),
+                (h / 2 + 2, 1),
+                (h / 3, w - 2),
+            ] {
+                if y < h && c < w {
                     x[y * w + c] = 255.0;
                 }
             }
@@ -276,17 +317,19 @@ mod tests {
         let mut src = vec![0u64; h * words(w)];
         // Pixel (2, 63): its neighbours straddle the word boundary.
         src[2 * 2] |= 1 << 63;
-        let (mut tmp, mut dst) = (Vec::new(), Vec::new());
-        dilate_with_border(&src, h, w, &mut tmp, &mut dst);
-        let bit = |y: usize, x: usize| dst[y * 2 + x / 64] >> (x % 64) & 1 == 1;
-        for y in 0..h {
-            for x in 0..w {
-                let near = y.abs_diff(2) <= 1 && x.abs_diff(63) <= 1;
-                let ring = y == 0 || y == h - 1 || x == 0 || x == w - 1;
-                assert_eq!(bit(y, x), near || ring, "({y}, {x})");
+        for ring_cols in [true, false] {
+            let (mut tmp, mut dst) = (Vec::new(), Vec::new());
+            dilate_with_border(&src, h, w, ring_cols, &mut tmp, &mut dst);
+            let bit = |y: usize, x: usize| dst[y * 2 + x / 64] >> (x % 64) & 1 == 1;
+            for y in 0..h {
+                for x in 0..w {
+                    let near = y.abs_diff(2) <= 1 && x.abs_diff(63) <= 1;
+                    let ring = y == 0 || y == h - 1 || (ring_cols && (x == 0 || x == w - 1));
+                    assert_eq!(bit(y, x), near || ring, "({y}, {x}) ring_cols {ring_cols}");
+                }
             }
+            // No bits beyond the row's width.
+            assert!(dst.chunks(2).all(|r| r[1] >> (w - 64) == 0));
         }
-        // No bits beyond the row's width.
-        assert!(dst.chunks(2).all(|r| r[1] >> (w - 64) == 0));
     }
 }

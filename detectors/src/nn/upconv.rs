@@ -11,7 +11,7 @@
 //! is `low^T · S` where `S` holds `k × k` box sums of the output gradient. All exact up to
 //! floating-point summation order.
 
-use super::conv::{Geom, bias_grad_row, for_rows, relu_mask, transpose_kernel};
+use super::conv::{Conv2dSpec, Geom, bias_grad_row, for_rows, relu_mask, transpose_kernel};
 use super::error::{NnError, Result};
 use super::microkernel::{RowOut, Tap, WgradRow, conv_row, wgrad_row};
 use super::planar;
@@ -291,23 +291,31 @@ pub(crate) fn upconv_input_grad_image(
             relu: false,
             accumulate: accumulate[1],
         };
-        for_rows(grad_skip, w * s.c_skip, par, |ys, irow, taps| {
-            taps.clear();
-            for dy in 0..3 {
-                let Some(y) = (ys + 1).checked_sub(dy).filter(|&v| v < h) else { continue };
-                for dx in 0..3 {
-                    taps.push(Tap {
-                        row: &g[y * grow..][..grow],
-                        w_in: w,
-                        cj: s.cout,
-                        stride: 1,
-                        off: 1 - dx as isize,
-                        w: &wts.kskip_t[(dy * 3 + dx) * ms..][..ms],
-                    });
+        let dense = Conv2dSpec::same3x3(s.c_skip, s.cout, false);
+        let geom = Geom { h, w, ho: h, wo: w };
+        if planar::grad_applies(isa, &dense, geom) {
+            for_rows(grad_skip, w * s.c_skip, par, |ys, irow, _| {
+                planar::conv3x3_c8_grad_row(&dense, geom, g, &wts.kskip_t, ys, accumulate[1], irow);
+            });
+        } else {
+            for_rows(grad_skip, w * s.c_skip, par, |ys, irow, taps| {
+                taps.clear();
+                for dy in 0..3 {
+                    let Some(y) = (ys + 1).checked_sub(dy).filter(|&v| v < h) else { continue };
+                    for dx in 0..3 {
+                        taps.push(Tap {
+                            row: &g[y * grow..][..grow],
+                            w_in: w,
+                            cj: s.cout,
+                            stride: 1,
+                            off: 1 - dx as isize,
+                            w: &wts.kskip_t[(dy * 3 + dx) * ms..][..ms],
+                        });
+                    }
                 }
-            }
-            conv_row(isa, taps, &o, irow);
-        });
+                conv_row(isa, taps, &o, irow);
+            });
+        }
     }
     if let Some(grad_low) = grad_low {
         let m = s.c_low * s.cout;
