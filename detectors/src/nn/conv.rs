@@ -216,9 +216,32 @@ pub(crate) fn conv_forward_image(
         });
         return;
     }
+    if planar::applies(isa, s, g) {
+        for_bands(out, g.wo * s.cout, par, |y0, band| {
+            planar::conv3x3_c8_rows(s, g, input, kernel, Some(bias), false, false, y0, band);
+        });
+        return;
+    }
     for_rows(out, g.wo * s.cout, par, |yo, orow, taps| {
         conv_forward_span(isa, s, g, input, kernel, bias, yo, 0, orow, taps);
     });
+}
+
+/// Runs `f(first row, rows)` over bands of [`planar::ROWS_PER_BAND`] rows (in parallel when
+/// `par`, else one band of every row in order).
+pub(crate) fn for_bands<F>(out: &mut [f32], row_len: usize, par: bool, f: F)
+where
+    F: Fn(usize, &mut [f32]) + Sync + Send,
+{
+    if row_len == 0 {
+        return;
+    }
+    if par {
+        let band = planar::ROWS_PER_BAND;
+        out.par_chunks_mut(band * row_len).enumerate().for_each(|(b, rows)| f(b * band, rows));
+    } else {
+        f(0, out);
+    }
 }
 
 dispatch! {
@@ -355,8 +378,8 @@ pub(crate) fn conv_input_grad_image(
     par: bool,
 ) {
     if planar::grad_applies(isa, s, g) {
-        for_rows(grad_in, g.w * s.cin, par, |yi, irow, _| {
-            planar::conv3x3_c8_grad_row(s, g, grad_out, kt, yi, accumulate, irow);
+        for_bands(grad_in, g.w * s.cin, par, |y0, band| {
+            planar::conv3x3_c8_rows(s, g, grad_out, kt, None, true, accumulate, y0, band);
         });
         return;
     }

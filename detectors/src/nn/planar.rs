@@ -3,17 +3,23 @@
 //! The U-Net's full-resolution layers (256² with 8 channels) are the bulk of its arithmetic.
 //! Channels-last with 8 channels fills only a 256-bit register per pixel, and every
 //! multiply-add then needs its own broadcast load: on this CPU that pattern peaks near 40
-//! GFLOP/s a core. Here the three input rows of an output row are first copied channel by
+//! GFLOP/s a core. Here the three source rows of an output row are first copied channel by
 //! channel ("planar", zero-padded by one pixel on each side), so one 512-bit register holds 16
 //! consecutive pixels of one channel and one broadcast weight feeds 3 such registers: about
-//! 100 GFLOP/s a core. The output is written back channels-last, so nothing outside this file
-//! sees the layout.
+//! 100 GFLOP/s a core in isolation. The output is written back channels-last, so nothing
+//! outside this file sees the layout.
+//!
+//! Three users: the dense convolutions (`conv2d_1`, `conv2d_2`, `conv2d_18` and their sparse
+//! spans), their input gradients (a convolution of the output gradient with the transposed,
+//! flipped kernel), and the fused decoder convolution `conv2d_17` ([`upconv_c8_row`]), whose
+//! upsampled channels use per-lane weights for the four phases of a ×4 cell.
 //!
 //! Every output value is the same sequence of fused multiply-adds as in
 //! [`crate::nn::microkernel`]'s channels-last block, in the same order (kernel rows, kernel
 //! columns, input channels), starting from `+0`; zero padding adds `±0` products, which leave
-//! a sum that is never `-0` unchanged. The bias add and ReLU are the same vector operations.
-//! So the results are bit-identical to the general path's.
+//! a sum that is never `-0` unchanged. The bias add, accumulation and ReLU are the same
+//! operations in the same order. So the results are bit-identical to the general path's
+//! (checked against it by the tests below, and by the golden digests).
 
 use std::cell::RefCell;
 
@@ -89,23 +95,103 @@ pub(crate) fn conv3x3_c8_span(
     run(&c, g, input, yo, xa, out);
 }
 
-/// Row `yi` of the input gradient of `s` from the (ReLU-masked) output gradient `grad_out`
-/// and the transposed kernel `kt` (`[3][3][cout][cin]`), written or added (`accumulate`)
-/// channels-last into `out`. Only call where [`grad_applies`] holds.
+/// Output rows per band of [`conv3x3_c8_rows`]: each band copies its `ROWS_PER_BAND + 2`
+/// source rows once (a single-row call copies 3 per output row).
+pub(crate) const ROWS_PER_BAND: usize = 8;
+
+/// Whole output rows `y0 ..` (as many as `out` holds, channels-last) of the convolution `s`
+/// (`grad`: of its input gradient, from the ReLU-masked output gradient and the transposed
+/// kernel `[3][3][cout][cin]`, written or added per `accumulate`), keeping the three source rows of the current output row as a
+/// ring of planes. Only call where [`applies`] (or, `grad`, [`grad_applies`]) holds.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn conv3x3_c8_grad_row(
+pub(crate) fn conv3x3_c8_rows(
     s: &Conv2dSpec,
     g: Geom,
-    grad_out: &[f32],
-    kt: &[f32],
-    yi: usize,
+    input: &[f32],
+    kernel: &[f32],
+    bias: Option<&[f32]>,
+    grad: bool,
     accumulate: bool,
+    y0: usize,
     out: &mut [f32],
 ) {
-    assert!(grad_applies(Isa::detect(), s, g), "planar gradient for an unsupported layer");
-    let c =
-        PlanarConv { cin: s.cout, kernel: kt, flipped: true, bias: None, relu: false, accumulate };
-    run(&c, g, grad_out, yi, 0, out);
+    let ok = if grad { grad_applies(Isa::detect(), s, g) } else { applies(Isa::detect(), s, g) };
+    assert!(ok, "planar kernel called for an unsupported layer");
+    let c = PlanarConv {
+        cin: if grad { s.cout } else { s.cin },
+        kernel,
+        flipped: grad,
+        bias: if grad { None } else { bias },
+        relu: !grad && s.relu,
+        accumulate,
+    };
+    assert!(out.len().is_multiple_of(g.w * CO) && y0 + out.len() / (g.w * CO) <= g.h);
+    assert!(c.kernel.len() >= 9 * c.cin * CO && c.bias.is_none_or(|b| b.len() >= CO));
+    assert!(input.len() >= g.h * g.w * c.cin);
+    ROWS.with_borrow_mut(|rows| {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: checked above that the CPU has AVX-512 (and FMA).
+        unsafe {
+            match c.cin {
+                1 => band_avx512::<1>(&c, g, input, y0, out, rows),
+                8 => band_avx512::<8>(&c, g, input, y0, out, rows),
+                _ => band_avx512::<16>(&c, g, input, y0, out, rows),
+            }
+        }
+    });
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+fn band_avx512<const CIN: usize>(
+    c: &PlanarConv,
+    g: Geom,
+    input: &[f32],
+    y0: usize,
+    out: &mut [f32],
+    rows: &mut Vec<f32>,
+) {
+    let n = g.w;
+    let nv = n.div_ceil(L);
+    let pw = nv * L + 2;
+    let plane = CIN * pw;
+    if rows.len() < 3 * plane {
+        rows.resize(3 * plane, 0.0);
+    }
+    // slot[r]: the plane holding source row yo - 1 + r of the current output row yo.
+    let (mut slot, mut valid) = ([0usize, 1, 2], [false; 3]);
+    for (k, orow) in out.chunks_exact_mut(n * CO).enumerate() {
+        let yo = y0 + k;
+        if k == 0 {
+            for r in 0..3 {
+                let dst = &mut rows[r * plane..][..plane];
+                valid[r] = fill_plane::<CIN>(g, input, (yo + r).checked_sub(1), 0, pw, dst);
+            }
+        } else {
+            slot = [slot[1], slot[2], slot[0]];
+            let dst = &mut rows[slot[2] * plane..][..plane];
+            valid = [valid[1], valid[2], fill_plane::<CIN>(g, input, Some(yo + 1), 0, pw, dst)];
+        }
+        let (taps, nt) = taps_of::<CIN>(&valid, &slot, plane, c.flipped);
+        // SAFETY: compiled for AVX-512; reads as in `avx512` (the planes are whole rows).
+        unsafe {
+            let rp = rows.as_ptr();
+            let kp = c.kernel.as_ptr();
+            let mut stage = [0.0f32; 3 * L * CO];
+            let mut v0 = 0;
+            while v0 < nv {
+                let nb = (nv - v0).min(3);
+                let base = rp.add(v0 * L);
+                let acc = match nb {
+                    3 => group::<CIN, 3>(base, kp, pw, &taps[..nt]),
+                    2 => group::<CIN, 2>(base, kp, pw, &taps[..nt]),
+                    _ => group::<CIN, 1>(base, kp, pw, &taps[..nt]),
+                };
+                finish(&acc, nb, v0, n, c.bias, c.relu, c.accumulate, &mut stage, orow);
+                v0 += nb;
+            }
+        }
+    }
 }
 
 fn run(c: &PlanarConv, g: Geom, input: &[f32], yo: usize, xa: usize, out: &mut [f32]) {
@@ -149,11 +235,7 @@ fn avx512<const CIN: usize>(
         rows.resize(3 * plane, 0.0);
     }
     let valid = fill_planes::<CIN>(g, input, yo, xa, pw, &mut rows[..3 * plane]);
-    let (taps, nt) = if c.flipped {
-        flipped_taps::<CIN>(&valid, plane)
-    } else {
-        forward_taps::<CIN>(&valid, plane)
-    };
+    let (taps, nt) = taps_of::<CIN>(&valid, &[0, 1, 2], plane, c.flipped);
     let taps = &taps[..nt];
     // SAFETY: this function is compiled for AVX-512; every load reads planar pixels
     // x0 + off .. x0 + off + L with x0 + L <= nv * L and off <= 2, inside `pw`; kernel and bias
@@ -177,30 +259,16 @@ fn avx512<const CIN: usize>(
     }
 }
 
-/// Planar taps in kernel order, `(plane offset + column offset, 0, weight offset)`, of a
-/// convolution: tap `3 dy + dx` reads plane `dy` at column offset `dx`.
-fn forward_taps<const CIN: usize>(
-    valid: &[bool; 3],
-    plane: usize,
-) -> ([(usize, usize, usize); 9], usize) {
-    taps_of::<CIN>(valid, plane, false)
-}
-
-/// As [`forward_taps`] for an input gradient: tap `3 dy + dx` reads plane `2 - dy` at column
-/// offset `2 - dx`.
-fn flipped_taps<const CIN: usize>(
-    valid: &[bool; 3],
-    plane: usize,
-) -> ([(usize, usize, usize); 9], usize) {
-    taps_of::<CIN>(valid, plane, true)
-}
-
+/// Planar taps in kernel order, `(plane offset + column offset, weight offset)`: tap
+/// `3 dy + dx` reads source row `dy` of the three (`2 - dy` when `flipped`), held in plane
+/// `slot[row]`, at column offset `dx` (`2 - dx`). Taps on missing rows are left out.
 fn taps_of<const CIN: usize>(
     valid: &[bool; 3],
+    slot: &[usize; 3],
     plane: usize,
     flipped: bool,
-) -> ([(usize, usize, usize); 9], usize) {
-    let mut taps = [(0usize, 0usize, 0usize); 9];
+) -> ([(usize, usize); 9], usize) {
+    let mut taps = [(0usize, 0usize); 9];
     let mut nt = 0;
     for dy in 0..3 {
         let p = if flipped { 2 - dy } else { dy };
@@ -209,7 +277,7 @@ fn taps_of<const CIN: usize>(
         }
         for dx in 0..3 {
             let off = if flipped { 2 - dx } else { dx };
-            taps[nt] = (p * plane + off, 0, (dy * 3 + dx) * CIN * CO);
+            taps[nt] = (slot[p] * plane + off, (dy * 3 + dx) * CIN * CO);
             nt += 1;
         }
     }
@@ -231,28 +299,42 @@ fn fill_planes<const CIN: usize>(
     let plane = CIN * pw;
     let mut valid = [false; 3];
     for (dy, ok) in valid.iter_mut().enumerate() {
-        let Some(yi) = (yo + dy).checked_sub(1).filter(|&y| y < g.h) else { continue };
-        *ok = true;
-        let src = &input[yi * g.w * CIN..][..g.w * CIN];
         let dst = &mut rows[dy * plane..][..plane];
-        let (c0, c1) = (xa.saturating_sub(1), (xa + pw - 1).min(g.w));
-        let (i0, i1) = (c0 + 1 - xa, c1 + 1 - xa);
-        for j in 0..CIN {
-            let plane_j = &mut dst[j * pw..][..pw];
-            plane_j[..i0].fill(0.0);
-            plane_j[i1..].fill(0.0);
-        }
-        if CIN == 1 {
-            dst[i0..i1].copy_from_slice(&src[c0..c1]);
-        } else {
-            for (k, px) in src[c0 * CIN..c1 * CIN].chunks_exact(CIN).enumerate() {
-                for (j, &v) in px.iter().enumerate() {
-                    dst[j * pw + i0 + k] = v;
-                }
+        *ok = fill_plane::<CIN>(g, input, (yo + dy).checked_sub(1), xa, pw, dst);
+    }
+    valid
+}
+
+/// Copies input row `y` into one plane (see [`fill_planes`]); `false` (copying nothing) if
+/// the row does not exist.
+#[inline(always)]
+fn fill_plane<const CIN: usize>(
+    g: Geom,
+    input: &[f32],
+    y: Option<usize>,
+    xa: usize,
+    pw: usize,
+    dst: &mut [f32],
+) -> bool {
+    let Some(yi) = y.filter(|&y| y < g.h) else { return false };
+    let src = &input[yi * g.w * CIN..][..g.w * CIN];
+    let (c0, c1) = (xa.saturating_sub(1), (xa + pw - 1).min(g.w));
+    let (i0, i1) = (c0 + 1 - xa, c1 + 1 - xa);
+    for j in 0..CIN {
+        let plane_j = &mut dst[j * pw..][..pw];
+        plane_j[..i0].fill(0.0);
+        plane_j[i1..].fill(0.0);
+    }
+    if CIN == 1 {
+        dst[i0..i1].copy_from_slice(&src[c0..c1]);
+    } else {
+        for (k, px) in src[c0 * CIN..c1 * CIN].chunks_exact(CIN).enumerate() {
+            for (j, &v) in px.iter().enumerate() {
+                dst[j * pw + i0 + k] = v;
             }
         }
     }
-    valid
+    true
 }
 
 /// Adds the bias, applies ReLU and writes (or, `accumulate`, adds to what `out` holds, before
@@ -320,8 +402,8 @@ unsafe fn finish(
 }
 
 /// The sums of one group of `NB` vectors of output pixels (the first at planar pixel 0 of
-/// `rows`) for the 8 channels, over `taps` (`(plane offset + column offset, _, weight
-/// offset)`) in order and the input channels. Vectors past `NB` stay zero.
+/// `rows`) for the 8 channels, over `taps` (`(plane offset + column offset, weight offset)`)
+/// in order and the input channels. Vectors past `NB` stay zero.
 ///
 /// # Safety
 /// AVX-512 code; each tap's `CIN` planar rows of `pw` floats are readable for `NB * L` floats
@@ -332,13 +414,13 @@ unsafe fn group<const CIN: usize, const NB: usize>(
     rows: *const f32,
     k: *const f32,
     pw: usize,
-    taps: &[(usize, usize, usize)],
+    taps: &[(usize, usize)],
 ) -> [[super::vector::Z16; 3]; CO] {
     use super::vector::{Vf, Z16};
     // SAFETY: forwarded to the caller's guarantee.
     unsafe {
         let mut acc = [[Z16::zero(); 3]; CO];
-        for &(at, _, wt) in taps {
+        for &(at, wt) in taps {
             for j in 0..CIN {
                 accumulate::<NB>(&mut acc, rows.add(at + j * pw), k.add(wt + j * CO));
             }
@@ -465,7 +547,7 @@ fn up_avx512(
     }
     let g = Geom { h, w, ho: h, wo: w };
     let valid = fill_planes::<8>(g, skip, y, 0, pw, &mut rows[..3 * plane]);
-    let skip_taps = forward_taps::<8>(&valid, plane);
+    let skip_taps = taps_of::<8>(&valid, &[0, 1, 2], plane, false);
     let skip_taps = &skip_taps.0[..skip_taps.1];
     for (r, &(yc, _)) in low_rows.iter().enumerate() {
         let dst = &mut rows[3 * plane + r * lplane..][..lplane];
@@ -539,7 +621,7 @@ unsafe fn up_group<const NB: usize>(
     skip: *const f32,
     kskip: *const f32,
     pw: usize,
-    skip_taps: &[(usize, usize, usize)],
+    skip_taps: &[(usize, usize)],
     low: *const f32,
     lplane: usize,
     lpw: usize,
@@ -586,7 +668,7 @@ unsafe fn up_group<const NB: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nn::conv::{conv_forward_span, conv_input_grad_image};
+    use crate::nn::conv::{conv_forward_image, conv_forward_span, conv_input_grad_image};
     use crate::nn::tests::util::rand_vec;
     use crate::nn::upconv::{
         UpConvSpec, UpConvWeights, upconv_forward_image, upconv_input_grad_image,
@@ -650,6 +732,29 @@ mod tests {
         }
     }
 
+    /// Whole images in bands of rows (one band, and several in parallel): the bits of the
+    /// channels-last path.
+    #[test]
+    fn banded_images_have_the_channels_last_bits() {
+        if Isa::detect() != Isa::Avx512 {
+            return;
+        }
+        for (cin, h, w, seed) in [(1, 19, 20, 401), (8, 25, 33, 402), (16, 9, 16, 403)] {
+            let s = Conv2dSpec::same3x3(cin, CO, true);
+            let g = Geom { h, w, ho: h, wo: w };
+            let x = relu_like(h * w * cin, seed);
+            let (k, b) = (rand_vec(9 * cin * CO, seed + 1), rand_vec(CO, seed + 2));
+            let mut want = vec![0.0; h * w * CO];
+            conv_forward_image(Isa::Avx2, &s, g, &x, &k, &b, &mut want, false);
+            for par in [false, true] {
+                let mut got = vec![f32::NAN; h * w * CO];
+                conv_forward_image(Isa::Avx512, &s, g, &x, &k, &b, &mut got, par);
+                let same = got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits());
+                assert!(same, "cin {cin} {h}x{w} par {par}");
+            }
+        }
+    }
+
     /// The planar input gradient and the channels-last one give the same bits, written and
     /// accumulated.
     #[test]
@@ -659,7 +764,7 @@ mod tests {
         }
         let mut seed = 300;
         for cout in [1, 8, 16] {
-            for (h, w) in [(5, 16), (4, 37), (2, 64)] {
+            for (h, w) in [(5, 16), (4, 37), (2, 64), (19, 20)] {
                 seed += 1;
                 let s = Conv2dSpec::same3x3(CO, cout, true);
                 let g = Geom { h, w, ho: h, wo: w };

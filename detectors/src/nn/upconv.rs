@@ -11,7 +11,9 @@
 //! is `low^T · S` where `S` holds `k × k` box sums of the output gradient. All exact up to
 //! floating-point summation order.
 
-use super::conv::{Conv2dSpec, Geom, bias_grad_row, for_rows, relu_mask, transpose_kernel};
+use super::conv::{
+    Conv2dSpec, Geom, bias_grad_row, for_bands, for_rows, relu_mask, transpose_kernel,
+};
 use super::error::{NnError, Result};
 use super::microkernel::{RowOut, Tap, WgradRow, conv_row, wgrad_row};
 use super::planar;
@@ -294,8 +296,9 @@ pub(crate) fn upconv_input_grad_image(
         let dense = Conv2dSpec::same3x3(s.c_skip, s.cout, false);
         let geom = Geom { h, w, ho: h, wo: w };
         if planar::grad_applies(isa, &dense, geom) {
-            for_rows(grad_skip, w * s.c_skip, par, |ys, irow, _| {
-                planar::conv3x3_c8_grad_row(&dense, geom, g, &wts.kskip_t, ys, accumulate[1], irow);
+            for_bands(grad_skip, w * s.c_skip, par, |y0, band| {
+                let (kt, acc) = (&wts.kskip_t, accumulate[1]);
+                planar::conv3x3_c8_rows(&dense, geom, g, kt, None, true, acc, y0, band);
             });
         } else {
             for_rows(grad_skip, w * s.c_skip, par, |ys, irow, taps| {
