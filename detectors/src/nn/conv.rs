@@ -424,6 +424,14 @@ pub(crate) fn conv_weight_grad_image(
     dk: &mut [f32],
     db: &mut [f32],
 ) {
+    if planar::wgrad_applies(isa, s, g) {
+        planar::conv3x3_c8_wgrad(s, g, input, grad_out, dk);
+        let row_len_g = g.wo * s.cout;
+        for grow in grad_out.chunks_exact(row_len_g).take(g.ho) {
+            bias_grad_row(grow, s.cout, db);
+        }
+        return;
+    }
     let (pt, pl) = s.pads();
     let row_len_in = g.w * s.cin;
     let row_len_g = g.wo * s.cout;

@@ -456,6 +456,128 @@ unsafe fn accumulate<const NB: usize>(
     }
 }
 
+/// Whether [`conv3x3_c8_wgrad`] computes the kernel gradient of `s`: a 3×3 `same`
+/// convolution from 8 to 8 channels, on a CPU with AVX-512 (with DQ).
+pub(crate) fn wgrad_applies(isa: Isa, s: &Conv2dSpec, g: Geom) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    let dq = is_x86_feature_detected!("avx512dq");
+    #[cfg(not(target_arch = "x86_64"))]
+    let dq = false;
+    dq && isa.supported() == Isa::Avx512
+        && s.kh == 3
+        && s.kw == 3
+        && s.padding == Padding::Same
+        && s.cin == CO
+        && s.cout == CO
+        && g.ho == g.h
+        && g.wo == g.w
+}
+
+/// Adds one image's kernel gradient of `s` (not the bias's) into `dk` (`[3][3][8][8]`), from
+/// its input and the ReLU-masked output gradient, as the channels-last path does: for each
+/// output row in order and each kernel tap, the row's products summed over its pixels in
+/// order from `+0`, then added to `dk`. The three taps of a kernel row run together, sharing
+/// each input pixel: a 512-bit register holds two input channels × the 8 output channels, the
+/// input pixel's channels spread by one permutation and the gradient pixel's 8 channels
+/// broadcast twice. Pixels outside the row are zero, adding `±0` to sums that are never `-0`;
+/// so the bits are the channels-last path's. Only call where [`wgrad_applies`] holds.
+pub(crate) fn conv3x3_c8_wgrad(
+    s: &Conv2dSpec,
+    g: Geom,
+    input: &[f32],
+    grad_out: &[f32],
+    dk: &mut [f32],
+) {
+    assert!(wgrad_applies(Isa::detect(), s, g), "planar weight gradient for an unsupported layer");
+    assert!(input.len() >= g.h * g.w * CO && grad_out.len() >= g.h * g.w * CO);
+    assert!(dk.len() >= 9 * CO * CO);
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: `wgrad_applies` checked AVX-512 F, VL and DQ (and FMA).
+    unsafe {
+        wgrad_avx512(g, input, grad_out, dk)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
+fn wgrad_avx512(g: Geom, input: &[f32], grad: &[f32], dk: &mut [f32]) {
+    use std::arch::x86_64::*;
+    let w = g.w;
+    // Input pixel x at slot x + 1; slots 0 and w + 1 (and 16 floats of slack for the
+    // 16-float loads the permutations read) stay zero.
+    let mut padded = vec![0.0f32; (w + 2) * CO + 16];
+    // SAFETY: compiled for AVX-512 F/VL/DQ. Loads: padded slots q .. q + 2 (16 floats from
+    // slot q + 2 <= w + 1, inside the slack), gradient pixel q < w (8 floats), kernel tap
+    // blocks of 64 floats inside `dk` (asserted by the caller).
+    unsafe {
+        // Lanes 0-7: input channel 2k, lanes 8-15: channel 2k + 1.
+        let mut lanes = [0i32; 64];
+        for (i, v) in lanes.iter_mut().enumerate() {
+            *v = (2 * (i / 16) + (i % 16) / 8) as i32;
+        }
+        let at = [0, 1, 2, 3].map(|k| lanes[16 * k..].as_ptr().cast::<__m512i>());
+        let idx = [
+            _mm512_loadu_si512(at[0]),
+            _mm512_loadu_si512(at[1]),
+            _mm512_loadu_si512(at[2]),
+            _mm512_loadu_si512(at[3]),
+        ];
+        let pp = padded.as_mut_ptr();
+        for yo in 0..g.h {
+            let gp = grad.as_ptr().add(yo * w * CO);
+            for dy in 0..3 {
+                let Some(yi) = (yo + dy).checked_sub(1).filter(|&y| y < g.h) else { continue };
+                std::ptr::copy_nonoverlapping(input.as_ptr().add(yi * w * CO), pp.add(CO), w * CO);
+                let mut acc = [[_mm512_setzero_ps(); 4]; 3];
+                let mut a0 = spread(&idx, pp);
+                let mut a1 = spread(&idx, pp.add(CO));
+                for q in 0..w {
+                    let a2 = spread(&idx, pp.add((q + 2) * CO));
+                    let b = _mm512_broadcast_f32x8(_mm256_loadu_ps(gp.add(q * CO)));
+                    for k in 0..4 {
+                        acc[0][k] = _mm512_fmadd_ps(a0[k], b, acc[0][k]);
+                        acc[1][k] = _mm512_fmadd_ps(a1[k], b, acc[1][k]);
+                        acc[2][k] = _mm512_fmadd_ps(a2[k], b, acc[2][k]);
+                    }
+                    a0 = a1;
+                    a1 = a2;
+                }
+                for (dx, accd) in acc.iter().enumerate() {
+                    let d = dk.as_mut_ptr().add((dy * 3 + dx) * CO * CO);
+                    for (k, &a) in accd.iter().enumerate() {
+                        let dp = d.add(16 * k);
+                        _mm512_storeu_ps(dp, _mm512_add_ps(a, _mm512_loadu_ps(dp)));
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The 8 channels of the input pixel at `p`, spread as [`wgrad_avx512`]'s four registers
+/// want them (two channels each, each repeated over the 8 output-channel lanes).
+///
+/// # Safety
+/// AVX-512 code; `p` valid for 16 floats.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn spread(
+    idx: &[std::arch::x86_64::__m512i; 4],
+    p: *const f32,
+) -> [std::arch::x86_64::__m512; 4] {
+    use std::arch::x86_64::*;
+    // SAFETY: forwarded to the caller's guarantee.
+    unsafe {
+        let x = _mm512_loadu_ps(p);
+        [
+            _mm512_permutexvar_ps(idx[0], x),
+            _mm512_permutexvar_ps(idx[1], x),
+            _mm512_permutexvar_ps(idx[2], x),
+            _mm512_permutexvar_ps(idx[3], x),
+        ]
+    }
+}
+
 /// Whether [`upconv_c8_row`] computes a fused decoder convolution: ×4 upsampling of 16
 /// channels, 8 skip channels, 8 output channels, on a CPU with AVX-512.
 pub(crate) fn up_applies(isa: Isa, k: usize, c_low: usize, c_skip: usize, cout: usize) -> bool {
@@ -668,7 +790,9 @@ unsafe fn up_group<const NB: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nn::conv::{conv_forward_image, conv_forward_span, conv_input_grad_image};
+    use crate::nn::conv::{
+        conv_forward_image, conv_forward_span, conv_input_grad_image, conv_weight_grad_image,
+    };
     use crate::nn::tests::util::rand_vec;
     use crate::nn::upconv::{
         UpConvSpec, UpConvWeights, upconv_forward_image, upconv_input_grad_image,
@@ -798,6 +922,32 @@ mod tests {
                     assert!(same, "cout {cout} {h}x{w} accumulate {accumulate}");
                 }
             }
+        }
+    }
+
+    /// The planar kernel gradient and the channels-last one give the same bits, added into
+    /// gradients that already hold values.
+    #[test]
+    fn weight_gradient_planar_has_the_channels_last_bits() {
+        if !wgrad_applies(
+            Isa::Avx512,
+            &Conv2dSpec::same3x3(8, 8, true),
+            Geom { h: 3, w: 3, ho: 3, wo: 3 },
+        ) {
+            return;
+        }
+        for (h, w, seed) in [(5, 16, 501), (4, 37, 502), (1, 1, 503), (9, 64, 504)] {
+            let s = Conv2dSpec::same3x3(CO, CO, true);
+            let g = Geom { h, w, ho: h, wo: w };
+            let x = relu_like(h * w * CO, seed);
+            let grad = rand_vec(h * w * CO, seed + 1);
+            let (mut dk1, mut db1) = (rand_vec(9 * 64, seed + 2), rand_vec(CO, seed + 3));
+            let (mut dk2, mut db2) = (dk1.clone(), db1.clone());
+            conv_weight_grad_image(Isa::Avx512, &s, g, &x, &grad, &mut dk1, &mut db1);
+            conv_weight_grad_image(Isa::Avx2, &s, g, &x, &grad, &mut dk2, &mut db2);
+            let bits =
+                |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits());
+            assert!(bits(&dk1, &dk2) && bits(&db1, &db2), "{h}x{w}");
         }
     }
 
