@@ -808,6 +808,7 @@ mod tests {
     #[test]
     fn dense_planar_has_the_channels_last_bits() {
         if Isa::detect() != Isa::Avx512 {
+            eprintln!("skipped: this CPU has no AVX-512, so the planar kernels never run");
             return;
         }
         let mut seed = 100;
@@ -861,6 +862,7 @@ mod tests {
     #[test]
     fn banded_images_have_the_channels_last_bits() {
         if Isa::detect() != Isa::Avx512 {
+            eprintln!("skipped: this CPU has no AVX-512, so the planar kernels never run");
             return;
         }
         for (cin, h, w, seed) in [(1, 19, 20, 401), (8, 25, 33, 402), (16, 9, 16, 403)] {
@@ -884,6 +886,7 @@ mod tests {
     #[test]
     fn input_gradient_planar_has_the_channels_last_bits() {
         if Isa::detect() != Isa::Avx512 {
+            eprintln!("skipped: this CPU has no AVX-512, so the planar kernels never run");
             return;
         }
         let mut seed = 300;
@@ -934,6 +937,9 @@ mod tests {
             &Conv2dSpec::same3x3(8, 8, true),
             Geom { h: 3, w: 3, ho: 3, wo: 3 },
         ) {
+            eprintln!(
+                "skipped: this CPU has no AVX-512 DQ, so the planar weight gradient never runs"
+            );
             return;
         }
         for (h, w, seed) in [(5, 16, 501), (4, 37, 502), (1, 1, 503), (9, 64, 504)] {
@@ -955,6 +961,7 @@ mod tests {
     #[test]
     fn upconv_planar_has_the_channels_last_bits() {
         if Isa::detect() != Isa::Avx512 {
+            eprintln!("skipped: this CPU has no AVX-512, so the planar kernels never run");
             return;
         }
         let s = UpConvSpec { k: 4, c_low: 16, c_skip: 8, cout: 8, low_first: true, relu: true };
