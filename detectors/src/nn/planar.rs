@@ -173,23 +173,44 @@ fn band_avx512<const CIN: usize>(
             valid = [valid[1], valid[2], fill_plane::<CIN>(g, input, Some(yo + 1), 0, pw, dst)];
         }
         let (taps, nt) = taps_of::<CIN>(&valid, &slot, plane, c.flipped);
-        // SAFETY: compiled for AVX-512; reads as in `avx512` (the planes are whole rows).
-        unsafe {
-            let rp = rows.as_ptr();
-            let kp = c.kernel.as_ptr();
-            let mut stage = [0.0f32; 3 * L * CO];
-            let mut v0 = 0;
-            while v0 < nv {
-                let nb = (nv - v0).min(3);
-                let base = rp.add(v0 * L);
-                let acc = match nb {
-                    3 => group::<CIN, 3>(base, kp, pw, &taps[..nt]),
-                    2 => group::<CIN, 2>(base, kp, pw, &taps[..nt]),
-                    _ => group::<CIN, 1>(base, kp, pw, &taps[..nt]),
-                };
-                finish(&acc, nb, v0, n, c.bias, c.relu, c.accumulate, &mut stage, orow);
-                v0 += nb;
-            }
+        // SAFETY: compiled for AVX-512; the planes are whole rows of `pw` floats.
+        unsafe { planes_to_row::<CIN>(c, rows, pw, &taps[..nt], n, orow) };
+    }
+}
+
+/// One output row of `n` pixels from the planes in `rows` (`pw` floats a plane row) over
+/// `taps`: groups of up to 3 vectors of pixels, then bias, ReLU and the channels-last store.
+///
+/// # Safety
+/// AVX-512 code; every tap's planes are readable for `nv * L` floats from its offset (as
+/// [`group`] needs), and the kernel and bias of `c` are as long as [`run`] asserts.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn planes_to_row<const CIN: usize>(
+    c: &PlanarConv,
+    rows: &[f32],
+    pw: usize,
+    taps: &[(usize, usize)],
+    n: usize,
+    out: &mut [f32],
+) {
+    let nv = n.div_ceil(L);
+    // SAFETY: forwarded to the caller's guarantee.
+    unsafe {
+        let rp = rows.as_ptr();
+        let kp = c.kernel.as_ptr();
+        let mut stage = [0.0f32; 3 * L * CO];
+        let mut v0 = 0;
+        while v0 < nv {
+            let nb = (nv - v0).min(3);
+            let base = rp.add(v0 * L);
+            let acc = match nb {
+                3 => group::<CIN, 3>(base, kp, pw, taps),
+                2 => group::<CIN, 2>(base, kp, pw, taps),
+                _ => group::<CIN, 1>(base, kp, pw, taps),
+            };
+            finish(&acc, nb, v0, n, c.bias, c.relu, c.accumulate, &mut stage, out);
+            v0 += nb;
         }
     }
 }
@@ -240,23 +261,7 @@ fn avx512<const CIN: usize>(
     // SAFETY: this function is compiled for AVX-512; every load reads planar pixels
     // x0 + off .. x0 + off + L with x0 + L <= nv * L and off <= 2, inside `pw`; kernel and bias
     // reads are inside the lengths asserted by `run`.
-    unsafe {
-        let rp = rows.as_ptr();
-        let kp = c.kernel.as_ptr();
-        let mut stage = [0.0f32; 3 * L * CO];
-        let mut v0 = 0;
-        while v0 < nv {
-            let nb = (nv - v0).min(3);
-            let base = rp.add(v0 * L);
-            let acc = match nb {
-                3 => group::<CIN, 3>(base, kp, pw, taps),
-                2 => group::<CIN, 2>(base, kp, pw, taps),
-                _ => group::<CIN, 1>(base, kp, pw, taps),
-            };
-            finish(&acc, nb, v0, n, c.bias, c.relu, c.accumulate, &mut stage, out);
-            v0 += nb;
-        }
-    }
+    unsafe { planes_to_row::<CIN>(c, rows, pw, taps, n, out) };
 }
 
 /// Planar taps in kernel order, `(plane offset + column offset, weight offset)`: tap
@@ -793,10 +798,20 @@ mod tests {
     use crate::nn::conv::{
         conv_forward_image, conv_forward_span, conv_input_grad_image, conv_weight_grad_image,
     };
-    use crate::nn::tests::util::rand_vec;
+    use crate::nn::tests::util::{rand_vec, same_bits};
     use crate::nn::upconv::{
         UpConvSpec, UpConvWeights, upconv_forward_image, upconv_input_grad_image,
     };
+
+    /// Whether this CPU runs the planar kernels; says so on stderr when it does not (the
+    /// comparisons below then return early and test nothing).
+    fn has_avx512() -> bool {
+        let yes = Isa::detect() == Isa::Avx512;
+        if !yes {
+            eprintln!("skipped: this CPU has no AVX-512, so the planar kernels never run");
+        }
+        yes
+    }
 
     /// Random values with about a third zeros (as after a ReLU).
     fn relu_like(len: usize, seed: u64) -> Vec<f32> {
@@ -807,8 +822,7 @@ mod tests {
     /// same bits, over whole rows and over spans that start and end anywhere.
     #[test]
     fn dense_planar_has_the_channels_last_bits() {
-        if Isa::detect() != Isa::Avx512 {
-            eprintln!("skipped: this CPU has no AVX-512, so the planar kernels never run");
+        if !has_avx512() {
             return;
         }
         let mut seed = 100;
@@ -849,7 +863,7 @@ mod tests {
                             &mut want,
                             &mut taps,
                         );
-                        let same = got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits());
+                        let same = same_bits(&got, &want);
                         assert!(same, "cin {cin} {h}x{w} row {yo} span {xa}..{xb}");
                     }
                 }
@@ -861,8 +875,7 @@ mod tests {
     /// channels-last path.
     #[test]
     fn banded_images_have_the_channels_last_bits() {
-        if Isa::detect() != Isa::Avx512 {
-            eprintln!("skipped: this CPU has no AVX-512, so the planar kernels never run");
+        if !has_avx512() {
             return;
         }
         for (cin, h, w, seed) in [(1, 19, 20, 401), (8, 25, 33, 402), (16, 9, 16, 403)] {
@@ -875,7 +888,7 @@ mod tests {
             for par in [false, true] {
                 let mut got = vec![f32::NAN; h * w * CO];
                 conv_forward_image(Isa::Avx512, &s, g, &x, &k, &b, &mut got, par);
-                let same = got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits());
+                let same = same_bits(&got, &want);
                 assert!(same, "cin {cin} {h}x{w} par {par}");
             }
         }
@@ -885,8 +898,7 @@ mod tests {
     /// accumulated.
     #[test]
     fn input_gradient_planar_has_the_channels_last_bits() {
-        if Isa::detect() != Isa::Avx512 {
-            eprintln!("skipped: this CPU has no AVX-512, so the planar kernels never run");
+        if !has_avx512() {
             return;
         }
         let mut seed = 300;
@@ -921,7 +933,7 @@ mod tests {
                         accumulate,
                         false,
                     );
-                    let same = got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits());
+                    let same = same_bits(&got, &want);
                     assert!(same, "cout {cout} {h}x{w} accumulate {accumulate}");
                 }
             }
@@ -951,17 +963,14 @@ mod tests {
             let (mut dk2, mut db2) = (dk1.clone(), db1.clone());
             conv_weight_grad_image(Isa::Avx512, &s, g, &x, &grad, &mut dk1, &mut db1);
             conv_weight_grad_image(Isa::Avx2, &s, g, &x, &grad, &mut dk2, &mut db2);
-            let bits =
-                |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits());
-            assert!(bits(&dk1, &dk2) && bits(&db1, &db2), "{h}x{w}");
+            assert!(same_bits(&dk1, &dk2) && same_bits(&db1, &db2), "{h}x{w}");
         }
     }
 
     /// The planar decoder kernel and the channels-last one give the same bits.
     #[test]
     fn upconv_planar_has_the_channels_last_bits() {
-        if Isa::detect() != Isa::Avx512 {
-            eprintln!("skipped: this CPU has no AVX-512, so the planar kernels never run");
+        if !has_avx512() {
             return;
         }
         let s = UpConvSpec { k: 4, c_low: 16, c_skip: 8, cout: 8, low_first: true, relu: true };
@@ -1000,7 +1009,7 @@ mod tests {
                     &mut want,
                     par,
                 );
-                let same = got.iter().zip(&want).all(|(p, q)| p.to_bits() == q.to_bits());
+                let same = same_bits(&got, &want);
                 assert!(same, "{hl}x{wl} par {par}");
             }
             // The skip channels' input gradient.
@@ -1021,7 +1030,7 @@ mod tests {
                     true,
                 );
             }
-            assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()), "{hl}x{wl} grad");
+            assert!(same_bits(&a, &b), "{hl}x{wl} grad");
         }
     }
 }

@@ -258,7 +258,7 @@ pub(crate) fn sparse_first_layers(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nn::tests::util::rand_vec;
+    use crate::nn::tests::util::{rand_vec, same_bits};
 
     /// Widths that are not whole mask words, hits on word boundaries, borders and corners, and
     /// clusters closer than the merge gap: the sparse layers have the dense layers' bits.
@@ -304,9 +304,7 @@ mod tests {
                     par,
                 );
                 assert!(ran, "{h}x{w}");
-                let same =
-                    |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits());
-                assert!(same(&o1, &d1) && same(&o2, &d2), "{h}x{w} par {par}");
+                assert!(same_bits(&o1, &d1) && same_bits(&o2, &d2), "{h}x{w} par {par}");
             }
         }
     }

@@ -12,6 +12,11 @@ pub fn rand_vec(len: usize, seed: u64) -> Vec<f32> {
     (0..len).map(|_| rng.random_range(-1.0f32..1.0)).collect()
 }
 
+/// Whether `a` and `b` hold the same floats bit for bit (same length).
+pub fn same_bits(a: &[f32], b: &[f32]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits())
+}
+
 /// A random NHWC batch.
 pub fn rand_nhwc(n: usize, h: usize, w: usize, c: usize, seed: u64) -> Nhwc {
     Nhwc::from_vec(n, h, w, c, rand_vec(n * h * w * c, seed))
