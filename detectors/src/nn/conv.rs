@@ -383,6 +383,64 @@ pub(crate) fn conv_input_grad_image(
         });
         return;
     }
+    if pointwise_one_applies(s, g) {
+        for_rows(grad_in, g.w * s.cin, par, |y, row, _| {
+            let gr = &grad_out[y * g.w..][..g.w];
+            pointwise_from_one(isa, s.cin, gr, &kt[..s.cin], accumulate, row);
+        });
+        return;
+    }
+    conv_input_grad_general(isa, s, g, grad_out, kt, grad_in, accumulate, par);
+}
+
+/// [`conv_input_grad_image`] written (not accumulated) and passed back through the ReLU that
+/// produced the layer's input: `grad_in = (input gradient) ⊙ [act > 0]`, the bits
+/// [`relu_mask`] would give, masked band by band while the rows are in cache (the separate
+/// masking pass would read both tensors again).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn conv_input_grad_masked(
+    isa: Isa,
+    s: &Conv2dSpec,
+    g: Geom,
+    grad_out: &[f32],
+    kt: &[f32],
+    grad_in: &mut [f32],
+    act: &[f32],
+    par: bool,
+) {
+    let row = g.w * s.cin;
+    assert!(act.len() >= g.h * row && grad_in.len() >= g.h * row);
+    let mask_rows = |y0: usize, rows: &mut [f32]| relu_mask_in_place(&act[y0 * row..], rows);
+    if planar::grad_applies(isa, s, g) {
+        for_bands(grad_in, row, par, |y0, band| {
+            planar::conv3x3_c8_rows(s, g, grad_out, kt, None, true, false, y0, band);
+            mask_rows(y0, band);
+        });
+        return;
+    }
+    if pointwise_one_applies(s, g) {
+        for_rows(grad_in, row, par, |y, r, _| {
+            pointwise_from_one(isa, s.cin, &grad_out[y * g.w..][..g.w], &kt[..s.cin], false, r);
+            mask_rows(y, r);
+        });
+        return;
+    }
+    conv_input_grad_general(isa, s, g, grad_out, kt, grad_in, false, par);
+    mask_rows(0, grad_in);
+}
+
+/// [`conv_input_grad_image`] by the general row kernel, for any layer.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn conv_input_grad_general(
+    isa: Isa,
+    s: &Conv2dSpec,
+    g: Geom,
+    grad_out: &[f32],
+    kt: &[f32],
+    grad_in: &mut [f32],
+    accumulate: bool,
+    par: bool,
+) {
     let (pt, pl) = s.pads();
     let o =
         RowOut { cout: s.cin, nq: g.w, ostride: 1, ophase: 0, bias: None, relu: false, accumulate };
@@ -424,23 +482,72 @@ pub(crate) fn conv_weight_grad_image(
     dk: &mut [f32],
     db: &mut [f32],
 ) {
+    let row_len_g = g.wo * s.cout;
+    for grow in grad_out.chunks_exact(row_len_g).take(g.ho) {
+        bias_grad_row(grow, s.cout, db);
+    }
     if planar::wgrad_applies(isa, s, g) {
         planar::conv3x3_c8_wgrad(s, g, input, grad_out, dk);
-        let row_len_g = g.wo * s.cout;
-        for grow in grad_out.chunks_exact(row_len_g).take(g.ho) {
-            bias_grad_row(grow, s.cout, db);
+    } else if pointwise_one_applies(s, g) {
+        for (x, gr) in input.chunks_exact(g.w * s.cin).zip(grad_out.chunks_exact(g.w)) {
+            pointwise_wgrad_to_one(isa, s.cin, x, gr, &mut dk[..s.cin]);
         }
-        return;
+    } else {
+        // A zero input times an infinite or NaN gradient is NaN, not 0, so zero inputs may
+        // be skipped only when every gradient is finite. An infinite or NaN gradient would
+        // have made its channel's bias gradient (a sum over every pixel) infinite or NaN, so
+        // finite bias gradients prove it (and merely overflowing ones keep the dense path).
+        let finite = db.iter().all(|v| v.is_finite());
+        conv_weight_grad_general(isa, s, g, input, grad_out, dk, finite);
     }
+}
+
+/// Whether a layer is a 1×1 convolution to one channel (the U-Net head), whose forward and
+/// backward run the per-pixel kernels below.
+fn pointwise_one_applies(s: &Conv2dSpec, g: Geom) -> bool {
+    s.kh == 1 && s.kw == 1 && s.cout == 1 && s.cin > 0 && g.ho == g.h && g.wo == g.w
+}
+
+/// Output channels of [`SPARSE_CO`]-channel sparse kernel-gradient rows.
+const SPARSE_CO: usize = 8;
+
+/// The kernel gradient (not the bias's) by the general row kernel. With `sparse`, which the
+/// caller may pass only when every value of `grad_out` is finite, layers with one input
+/// channel and [`SPARSE_CO`] output channels skip the input's zero pixels in rows where that
+/// pays (see [`sparse_wgrad_row`]); the bits are the same either way.
+pub(crate) fn conv_weight_grad_general(
+    isa: Isa,
+    s: &Conv2dSpec,
+    g: Geom,
+    input: &[f32],
+    grad_out: &[f32],
+    dk: &mut [f32],
+    sparse: bool,
+) {
     let (pt, pl) = s.pads();
     let row_len_in = g.w * s.cin;
     let row_len_g = g.wo * s.cout;
     let kmat = s.cin * s.cout;
+    let sparse = sparse && s.cin == 1 && s.cout == SPARSE_CO;
+    // Non-zero pixels of every input row (row `y`: `nz[starts[y]..starts[y + 1]]`).
+    let (mut nz, mut starts) = (Vec::new(), vec![0]);
+    if sparse {
+        for row in input.chunks_exact(row_len_in).take(g.h) {
+            nz.extend((0..row.len()).filter(|&x| row[x] != 0.0).map(|x| x as u32));
+            starts.push(nz.len());
+        }
+    }
     for yo in 0..g.ho {
         let grow = &grad_out[yo * row_len_g..][..row_len_g];
         for dy in 0..s.kh {
             let Some(yi) = (yo + dy).checked_sub(pt).filter(|&y| y < g.h) else { continue };
             let irow = &input[yi * row_len_in..][..row_len_in];
+            let row_nz = if sparse { &nz[starts[yi]..starts[yi + 1]] } else { &[] };
+            if sparse && row_nz.len() * 4 <= irow.len() {
+                let dkr = &mut dk[dy * s.kw * kmat..][..s.kw * kmat];
+                sparse_wgrad_row(isa, s.kw, pl, g.wo, irow, row_nz, grow, dkr);
+                continue;
+            }
             for dx in 0..s.kw {
                 let t = dy * s.kw + dx;
                 let r = WgradRow {
@@ -458,23 +565,188 @@ pub(crate) fn conv_weight_grad_image(
                 wgrad_row(isa, &r, &mut dk[t * kmat..][..kmat]);
             }
         }
-        bias_grad_row(grow, s.cout, db);
+    }
+}
+
+dispatch! {
+    /// One input row's contribution to the kernel rows `dk[dx][o]` (`kw × 8`) of a layer with
+    /// one input channel, visiting only the row's non-zero pixels `nz` (in order). The general
+    /// kernel sums `x[q + dx - pl] g[q][o]` over every slot `q` in order from `+0`, fused where
+    /// the ISA is; a zero input adds `±0` to a sum that is never `-0` (so nothing, for finite
+    /// gradients), so skipping it keeps every bit.
+    #[allow(clippy::too_many_arguments)]
+    fn sparse_wgrad_row(
+        kw: usize,
+        pl: usize,
+        wo: usize,
+        irow: &[f32],
+        nz: &[u32],
+        grow: &[f32],
+        dk: &mut [f32],
+    ) => sparse_wgrad_row_generic
+}
+
+#[inline(always)]
+fn sparse_wgrad_row_generic<const FMA: bool, const WIDE: bool>(
+    kw: usize,
+    pl: usize,
+    wo: usize,
+    irow: &[f32],
+    nz: &[u32],
+    grow: &[f32],
+    dk: &mut [f32],
+) {
+    const C: usize = SPARSE_CO;
+    for (dx, d) in dk.chunks_exact_mut(C).take(kw).enumerate() {
+        let mut acc = [0.0f32; C];
+        for &xi in nz {
+            let Some(q) = (xi as usize + pl).checked_sub(dx).filter(|&q| q < wo) else {
+                continue;
+            };
+            let a = irow[xi as usize];
+            let gq: &[f32; C] = grow[q * C..][..C].try_into().expect("8 channels");
+            for (s, &gv) in acc.iter_mut().zip(gq) {
+                *s = if FMA { a.mul_add(gv, *s) } else { a * gv + *s };
+            }
+        }
+        d.iter_mut().zip(&acc).for_each(|(d, &a)| *d += a);
+    }
+}
+
+dispatch! {
+    /// The input gradient of a 1×1 convolution from one output channel over a run of pixels:
+    /// `gin[p][j] = g[p] w[j]`, plus the old value when accumulating. The product is added to
+    /// `+0` (fused where the ISA is) as the general row kernel does, so the bits are the same;
+    /// written per pixel so it vectorises across the channels.
+    fn pointwise_from_one(
+        cin: usize,
+        g: &[f32],
+        w: &[f32],
+        accumulate: bool,
+        out: &mut [f32],
+    ) => pointwise_from_one_generic
+}
+
+#[inline(always)]
+fn pointwise_from_one_generic<const FMA: bool, const WIDE: bool>(
+    cin: usize,
+    g: &[f32],
+    w: &[f32],
+    accumulate: bool,
+    out: &mut [f32],
+) {
+    match (cin, accumulate) {
+        (8, false) => from_one_c::<FMA, 8, false>(cin, g, w, out),
+        (8, true) => from_one_c::<FMA, 8, true>(cin, g, w, out),
+        (16, false) => from_one_c::<FMA, 16, false>(cin, g, w, out),
+        (16, true) => from_one_c::<FMA, 16, true>(cin, g, w, out),
+        (_, false) => from_one_c::<FMA, 0, false>(cin, g, w, out),
+        (_, true) => from_one_c::<FMA, 0, true>(cin, g, w, out),
+    }
+}
+
+#[inline(always)]
+fn from_one_c<const FMA: bool, const C: usize, const ACC: bool>(
+    cin: usize,
+    g: &[f32],
+    w: &[f32],
+    out: &mut [f32],
+) {
+    let c = if C > 0 { C } else { cin };
+    let w = &w[..c];
+    for (&gv, px) in g.iter().zip(out.chunks_exact_mut(c)) {
+        for (o, &wj) in px.iter_mut().zip(w) {
+            let p = if FMA { gv.mul_add(wj, 0.0) } else { gv * wj + 0.0 };
+            *o = if ACC { p + *o } else { p };
+        }
+    }
+}
+
+dispatch! {
+    /// One row's kernel gradient of a 1×1 convolution to one output channel: `dk[j] +=
+    /// sum_p x[p][j] g[p]`, each sum over the pixels in order from `+0` (fused where the ISA
+    /// is), as the general kernel-gradient row computes it; vectorised across the channels.
+    fn pointwise_wgrad_to_one(cin: usize, x: &[f32], g: &[f32], dk: &mut [f32])
+        => pointwise_wgrad_to_one_generic
+}
+
+#[inline(always)]
+fn pointwise_wgrad_to_one_generic<const FMA: bool, const WIDE: bool>(
+    cin: usize,
+    x: &[f32],
+    g: &[f32],
+    dk: &mut [f32],
+) {
+    match cin {
+        8 => wgrad_to_one_c::<FMA, 8>(cin, x, g, dk),
+        16 => wgrad_to_one_c::<FMA, 16>(cin, x, g, dk),
+        _ => wgrad_to_one_c::<FMA, 0>(cin, x, g, dk),
+    }
+}
+
+#[inline(always)]
+fn wgrad_to_one_c<const FMA: bool, const C: usize>(
+    cin: usize,
+    x: &[f32],
+    g: &[f32],
+    dk: &mut [f32],
+) {
+    if C > 0 {
+        let mut acc = [0.0f32; C];
+        for (px, &gv) in x.chunks_exact(C).zip(g) {
+            for (s, &a) in acc.iter_mut().zip(px) {
+                *s = if FMA { a.mul_add(gv, *s) } else { a * gv + *s };
+            }
+        }
+        dk.iter_mut().zip(&acc).for_each(|(d, &a)| *d += a);
+    } else {
+        for (j, d) in dk.iter_mut().enumerate().take(cin) {
+            let mut s = 0.0f32;
+            for (px, &gv) in x.chunks_exact(cin).zip(g) {
+                s = if FMA { px[j].mul_add(gv, s) } else { px[j] * gv + s };
+            }
+            *d += s;
+        }
     }
 }
 
 /// `db[o] += sum over the pixels of `row` of `row[px][o]`, in pixel order.
 pub(crate) fn bias_grad_row(row: &[f32], c: usize, db: &mut [f32]) {
-    for px in row.chunks_exact(c) {
-        for (d, v) in db.iter_mut().zip(px) {
-            *d += v;
+    match c {
+        8 => bias_grad_row_c::<8>(row, db),
+        16 => bias_grad_row_c::<16>(row, db),
+        _ => {
+            for px in row.chunks_exact(c) {
+                for (d, v) in db.iter_mut().zip(px) {
+                    *d += v;
+                }
+            }
         }
     }
+}
+
+/// [`bias_grad_row`] for `C` channels, the sums in registers (kept in `db`, each pixel's
+/// add would wait on the previous one's store).
+fn bias_grad_row_c<const C: usize>(row: &[f32], db: &mut [f32]) {
+    let db: &mut [f32; C] = (&mut db[..C]).try_into().expect("C channels");
+    let mut acc = *db;
+    for px in row.chunks_exact(C) {
+        acc.iter_mut().zip(px).for_each(|(d, v)| *d += v);
+    }
+    *db = acc;
 }
 
 /// `dst = g ⊙ [out > 0]` (the ReLU backward, from the post-activation output).
 pub(crate) fn relu_mask(out: &[f32], g: &[f32], dst: &mut [f32]) {
     for ((d, &gv), &ov) in dst.iter_mut().zip(g).zip(out) {
         *d = if ov > 0.0 { gv } else { 0.0 };
+    }
+}
+
+/// [`relu_mask`] in place: `g = g ⊙ [out > 0]` over `g`'s length.
+pub(crate) fn relu_mask_in_place(out: &[f32], g: &mut [f32]) {
+    for (gv, &ov) in g.iter_mut().zip(out) {
+        *gv = if ov > 0.0 { *gv } else { 0.0 };
     }
 }
 
@@ -858,6 +1130,80 @@ mod span_tests {
             }
             assert_eq!(bits(&dk), bits(&dk_ref), "kernel gradient, case {ci}");
             assert_eq!(bits(&db), bits(&db_ref), "bias gradient, case {ci}");
+        }
+    }
+
+    /// The first layer's sparse kernel gradient (one input channel, 8 outputs) and the head's
+    /// 1×1 → 1 kernels against the general row kernels, bit for bit, on every ISA: sparse and
+    /// dense inputs with `-0` and negative values, gradients with infinities and NaNs in some
+    /// rows, input gradients written and accumulated.
+    #[test]
+    fn sparse_and_pointwise_backward_kernels_keep_the_general_bits() {
+        let (h, w) = (13, 37);
+        for isa in [Isa::Avx512, Isa::Avx2, Isa::Scalar] {
+            for (ci, density) in [0.02f32, 0.2, 0.9].into_iter().enumerate() {
+                let seed = 900 + 10 * ci as u64;
+                let mut rng = StdRng::seed_from_u64(seed);
+                let x: Vec<f32> = (0..h * w)
+                    .map(|i| match rng.random_range(0.0f32..1.0) {
+                        r if r < density / 2.0 => 1.0,
+                        r if r < density => rng.random_range(-2.0f32..2.0),
+                        _ if i % 7 == 0 => -0.0,
+                        _ => 0.0,
+                    })
+                    .collect();
+                let s = Conv2dSpec::same3x3(1, 8, true);
+                let g = Geom { h, w, ho: h, wo: w };
+                let mut gout = rand_vec(h * w * 8, seed + 1);
+                if ci == 1 {
+                    gout[3 * w * 8 + 5] = f32::INFINITY;
+                    gout[7 * w * 8 + 2] = f32::NAN;
+                }
+                let (mut dk, mut db) = (rand_vec(72, seed + 2), vec![0.0f32; 8]);
+                let mut dk_ref = dk.clone();
+                conv_weight_grad_image(isa, &s, g, &x, &gout, &mut dk, &mut db);
+                conv_weight_grad_general(isa, &s, g, &x, &gout, &mut dk_ref, false);
+                assert_eq!(bits(&dk), bits(&dk_ref), "sparse kernel gradient, {isa:?} case {ci}");
+
+                for cin in [8, 16, 5] {
+                    let s = Conv2dSpec {
+                        kh: 1,
+                        kw: 1,
+                        cin,
+                        cout: 1,
+                        padding: Padding::Same,
+                        relu: false,
+                    };
+                    let xin = rand_vec(h * w * cin, seed + 3);
+                    let gh = rand_vec(h * w, seed + 4);
+                    let (mut dk, mut db) = (rand_vec(cin, seed + 5), vec![0.0f32; 1]);
+                    let mut dk_ref = dk.clone();
+                    conv_weight_grad_image(isa, &s, g, &xin, &gh, &mut dk, &mut db);
+                    conv_weight_grad_general(isa, &s, g, &xin, &gh, &mut dk_ref, false);
+                    assert_eq!(bits(&dk), bits(&dk_ref), "1x1 kernel gradient, {isa:?} cin {cin}");
+                    let kt = rand_vec(cin, seed + 6);
+                    for accumulate in [false, true] {
+                        let mut gin = rand_vec(h * w * cin, seed + 7);
+                        let mut gin_ref = gin.clone();
+                        conv_input_grad_image(isa, &s, g, &gh, &kt, &mut gin, accumulate, true);
+                        conv_input_grad_general(
+                            isa,
+                            &s,
+                            g,
+                            &gh,
+                            &kt,
+                            &mut gin_ref,
+                            accumulate,
+                            false,
+                        );
+                        assert_eq!(
+                            bits(&gin),
+                            bits(&gin_ref),
+                            "1x1 input gradient, {isa:?} cin {cin}"
+                        );
+                    }
+                }
+            }
         }
     }
 

@@ -464,11 +464,7 @@ unsafe fn accumulate<const NB: usize>(
 /// Whether [`conv3x3_c8_wgrad`] computes the kernel gradient of `s`: a 3×3 `same`
 /// convolution from 8 to 8 channels, on a CPU with AVX-512 (with DQ).
 pub(crate) fn wgrad_applies(isa: Isa, s: &Conv2dSpec, g: Geom) -> bool {
-    #[cfg(target_arch = "x86_64")]
-    let dq = is_x86_feature_detected!("avx512dq");
-    #[cfg(not(target_arch = "x86_64"))]
-    let dq = false;
-    dq && isa.supported() == Isa::Avx512
+    wgrad_cpu(isa)
         && s.kh == 3
         && s.kw == 3
         && s.padding == Padding::Same
@@ -476,6 +472,15 @@ pub(crate) fn wgrad_applies(isa: Isa, s: &Conv2dSpec, g: Geom) -> bool {
         && s.cout == CO
         && g.ho == g.h
         && g.wo == g.w
+}
+
+/// Whether `isa` on this CPU runs the planar kernel gradients (AVX-512 with DQ).
+pub(crate) fn wgrad_cpu(isa: Isa) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    let dq = is_x86_feature_detected!("avx512dq");
+    #[cfg(not(target_arch = "x86_64"))]
+    let dq = false;
+    dq && isa.supported() == Isa::Avx512
 }
 
 /// Adds one image's kernel gradient of `s` (not the bias's) into `dk` (`[3][3][8][8]`), from
@@ -494,18 +499,33 @@ pub(crate) fn conv3x3_c8_wgrad(
     dk: &mut [f32],
 ) {
     assert!(wgrad_applies(Isa::detect(), s, g), "planar weight gradient for an unsupported layer");
+    conv3x3_c8_wgrad_strided(g, input, grad_out, dk, CO * CO);
+}
+
+/// [`conv3x3_c8_wgrad`] into taps `tap_stride` floats apart (tap `t`'s `8 × 8` block at
+/// `dk[t * tap_stride..]`): the skip channels' part of a decoder convolution's kernel. Only
+/// call where [`wgrad_cpu`] holds.
+pub(crate) fn conv3x3_c8_wgrad_strided(
+    g: Geom,
+    input: &[f32],
+    grad_out: &[f32],
+    dk: &mut [f32],
+    tap_stride: usize,
+) {
+    assert!(wgrad_cpu(Isa::detect()), "planar weight gradient on a CPU without AVX-512 DQ");
+    assert!(g.ho == g.h && g.wo == g.w, "planar weight gradient of a `same` layer");
     assert!(input.len() >= g.h * g.w * CO && grad_out.len() >= g.h * g.w * CO);
-    assert!(dk.len() >= 9 * CO * CO);
+    assert!(tap_stride >= CO * CO && dk.len() >= 8 * tap_stride + CO * CO);
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: `wgrad_applies` checked AVX-512 F, VL and DQ (and FMA).
+    // SAFETY: `wgrad_cpu` checked AVX-512 F, VL and DQ (and FMA).
     unsafe {
-        wgrad_avx512(g, input, grad_out, dk)
+        wgrad_avx512(g, input, grad_out, dk, tap_stride)
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
-fn wgrad_avx512(g: Geom, input: &[f32], grad: &[f32], dk: &mut [f32]) {
+fn wgrad_avx512(g: Geom, input: &[f32], grad: &[f32], dk: &mut [f32], tap_stride: usize) {
     use std::arch::x86_64::*;
     let w = g.w;
     // Input pixel x at slot x + 1; slots 0 and w + 1 (and 16 floats of slack for the
@@ -548,7 +568,7 @@ fn wgrad_avx512(g: Geom, input: &[f32], grad: &[f32], dk: &mut [f32]) {
                     a1 = a2;
                 }
                 for (dx, accd) in acc.iter().enumerate() {
-                    let d = dk.as_mut_ptr().add((dy * 3 + dx) * CO * CO);
+                    let d = dk.as_mut_ptr().add((dy * 3 + dx) * tap_stride);
                     for (k, &a) in accd.iter().enumerate() {
                         let dp = d.add(16 * k);
                         _mm512_storeu_ps(dp, _mm512_add_ps(a, _mm512_loadu_ps(dp)));
@@ -800,7 +820,8 @@ mod tests {
     };
     use crate::nn::tests::util::{rand_vec, same_bits};
     use crate::nn::upconv::{
-        UpConvSpec, UpConvWeights, upconv_forward_image, upconv_input_grad_image,
+        UpConvScratch, UpConvSpec, UpConvWeights, upconv_forward_image, upconv_input_grad_image,
+        upconv_weight_grad_image,
     };
 
     /// Whether this CPU runs the planar kernels; says so on stderr when it does not (the
@@ -1031,6 +1052,21 @@ mod tests {
                 );
             }
             assert!(same_bits(&a, &b), "{hl}x{wl} grad");
+            // The kernel and bias gradients (the skip part planar where the CPU has AVX-512
+            // DQ), added into gradients that already hold values, skip channels last or first.
+            for low_first in [true, false] {
+                let s = UpConvSpec { low_first, ..s };
+                let (mut dk1, mut db1) = (rand_vec(s.kernel_len(), seed + 60), rand_vec(8, 7));
+                let (mut dk2, mut db2) = (dk1.clone(), db1.clone());
+                let mut scratch = UpConvScratch::default();
+                let (low, skip) = (&low, &skip);
+                let (d1, d2) = ((&mut dk1, &mut db1), (&mut dk2, &mut db2));
+                for (isa, (dk, db)) in [(Isa::Avx512, d1), (Isa::Avx2, d2)] {
+                    upconv_weight_grad_image(isa, &s, hl, wl, low, skip, &g, &mut scratch, dk, db);
+                }
+                let same = same_bits(&dk1, &dk2) && same_bits(&db1, &db2);
+                assert!(same, "{hl}x{wl} kernel gradient, low first {low_first}");
+            }
         }
     }
 }

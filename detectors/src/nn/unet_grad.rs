@@ -3,7 +3,8 @@
 use rayon::prelude::*;
 
 use super::conv::{
-    Geom, conv_input_grad_image, conv_weight_grad_image, relu_mask, transpose_kernel,
+    Geom, conv_input_grad_image, conv_input_grad_masked, conv_weight_grad_image, relu_mask,
+    transpose_kernel,
 };
 use super::error::{NnError, Result};
 use super::pool::max_pool_backward_image;
@@ -40,16 +41,17 @@ impl UNet {
             }
         }
         let per = grad_logits.len() / n;
+        let premasked = self.premasked();
         let mut states = std::mem::take(&mut self.states);
         let net = &*self;
         if n == 1 {
-            net.backward_image(&mut states[0], &grad_logits.data, true);
+            net.backward_image(&mut states[0], &grad_logits.data, &premasked, true);
         } else {
             grad_logits
                 .data
                 .par_chunks(per)
                 .zip(states[..n].par_iter_mut())
-                .for_each(|(g, st)| net.backward_image(st, g, false));
+                .for_each(|(g, st)| net.backward_image(st, g, &premasked, false));
         }
         // Sum the per-image gradients in image order, in parallel over parameter chunks.
         const CHUNK: usize = 4096;
@@ -66,7 +68,37 @@ impl UNet {
         Ok(())
     }
 
-    fn backward_image(&self, st: &mut ImageState, grad_logits: &[f32], par: bool) {
+    /// Which tensors' gradients arrive already passed back through the ReLU that produced
+    /// them: those read by one convolution only, which writes their gradient masked
+    /// ([`conv_input_grad_masked`]), so their producer skips [`relu_mask`].
+    pub(crate) fn premasked(&self) -> Vec<bool> {
+        let n = self.dims.len();
+        let (mut readers, mut by_conv, mut relu_out) = (vec![0; n], vec![false; n], vec![false; n]);
+        for layer in &self.layers {
+            match *layer {
+                Layer::Conv { spec, input, out, .. } => {
+                    readers[input] += 1;
+                    by_conv[input] = true;
+                    relu_out[out] = spec.relu;
+                }
+                Layer::Pool { input, .. } => readers[input] += 1,
+                Layer::Up { spec, low, skip, out, .. } => {
+                    readers[low] += 1;
+                    readers[skip] += 1;
+                    relu_out[out] = spec.relu;
+                }
+            }
+        }
+        (0..n).map(|t| readers[t] == 1 && by_conv[t] && relu_out[t]).collect()
+    }
+
+    fn backward_image(
+        &self,
+        st: &mut ImageState,
+        grad_logits: &[f32],
+        premasked: &[bool],
+        par: bool,
+    ) {
         let last = self.dims.len() - 1;
         st.grads[last].copy_from_slice(grad_logits);
         st.pgrad.iter_mut().for_each(|g| g.iter_mut().for_each(|v| *v = 0.0));
@@ -79,25 +111,27 @@ impl UNet {
                     let (ho, wo, _) = self.dims[out];
                     let geom = Geom { h, w, ho, wo };
                     let len = ho * wo * spec.cout;
-                    let masked = &mut st.masked[..len];
-                    if spec.relu {
-                        relu_mask(&st.acts[out], &st.grads[out], masked);
+                    // The output gradient through this layer's ReLU: masked here, or already
+                    // by the layer that wrote it. The head has no ReLU.
+                    let (below, above) = st.grads.split_at_mut(out);
+                    let gout = if spec.relu && !premasked[out] {
+                        relu_mask(&st.acts[out], &above[0], &mut st.masked[..len]);
+                        &st.masked[..len]
                     } else {
-                        masked.copy_from_slice(&st.grads[out]);
-                    }
+                        &above[0][..len]
+                    };
                     let (dk, db) = pair(&mut st.pgrad, 2 * conv);
-                    conv_weight_grad_image(self.isa, &spec, geom, &st.acts[input], masked, dk, db);
+                    conv_weight_grad_image(self.isa, &spec, geom, &st.acts[input], gout, dk, db);
                     if input != 0 {
-                        conv_input_grad_image(
-                            self.isa,
-                            &spec,
-                            geom,
-                            masked,
-                            &self.transposed[conv],
-                            &mut st.grads[input],
-                            has_grad[input],
-                            par,
-                        );
+                        let (kt, gin) = (&self.transposed[conv], &mut below[input]);
+                        if premasked[input] {
+                            assert!(!has_grad[input], "a premasked gradient has one writer");
+                            let act = &st.acts[input];
+                            conv_input_grad_masked(self.isa, &spec, geom, gout, kt, gin, act, par);
+                        } else {
+                            let acc = has_grad[input];
+                            conv_input_grad_image(self.isa, &spec, geom, gout, kt, gin, acc, par);
+                        }
                         has_grad[input] = true;
                     }
                 }
@@ -124,8 +158,15 @@ impl UNet {
                     let (hl, wl, _) = self.dims[low];
                     let (ho, wo, _) = self.dims[out];
                     let len = ho * wo * spec.cout;
-                    let masked = &mut st.masked[..len];
-                    relu_mask(&st.acts[out], &st.grads[out], masked);
+                    // Lent out of `grads` while the input gradients are written (no input
+                    // is the output), and put back below.
+                    let gbuf = std::mem::take(&mut st.grads[out]);
+                    let masked = if premasked[out] {
+                        &gbuf[..len]
+                    } else {
+                        relu_mask(&st.acts[out], &gbuf, &mut st.masked[..len]);
+                        &st.masked[..len]
+                    };
                     let (dk, db) = pair(&mut st.pgrad, 2 * conv);
                     upconv_weight_grad_image(
                         self.isa,
@@ -154,6 +195,7 @@ impl UNet {
                     );
                     has_grad[low] = true;
                     has_grad[skip] = true;
+                    st.grads[out] = gbuf;
                 }
             }
         }

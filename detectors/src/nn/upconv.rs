@@ -369,10 +369,74 @@ pub(crate) fn upconv_weight_grad_image(
     db: &mut [f32],
 ) {
     let (k, h, w, co) = (s.k, s.k * hl, s.k * wl, s.cout);
-    let (ct, grow, srow) = (s.cin(), w * co, w * s.c_skip);
+    let (ct, grow) = (s.cin(), w * co);
     // Skip part: a dense 3x3 weight gradient into the skip rows of each tap.
+    if s.c_skip == 8 && co == 8 && planar::wgrad_cpu(isa) {
+        let geom = Geom { h, w, ho: h, wo: w };
+        planar::conv3x3_c8_wgrad_strided(geom, skip, g, &mut dk[s.skip_start() * co..], ct * co);
+        for gr in g.chunks_exact(grow).take(h) {
+            bias_grad_row(gr, co, db);
+        }
+    } else {
+        upconv_skip_wgrad_general(isa, s, hl, wl, skip, g, dk, db);
+    }
+    // Upsampled part: column box sums C[dx][y][xc], then row box sums S[dy][dx][yc][xc]. Every
+    // entry of both is written (so neither needs clearing), each sum added in pixel order
+    // from `+0`.
+    let plane = wl * co;
+    scratch.colsum.resize(3 * h * plane, 0.0);
+    for (y, grow) in g.chunks_exact(grow).take(h).enumerate() {
+        for dx in 0..3 {
+            column_box_sums(co, k, dx, grow, &mut scratch.colsum[(dx * h + y) * plane..][..plane]);
+        }
+    }
+    scratch.boxsum.resize(9 * hl * plane, 0.0);
+    for (i, dst) in scratch.boxsum.chunks_exact_mut(plane).enumerate() {
+        let (t, yc) = (i / hl, i % hl);
+        let (dy, dx) = (t / 3, t % 3);
+        let lo = (k * yc + 1).saturating_sub(dy);
+        let hi = (k * yc + k + 1 - dy).min(h);
+        row_box_sums(&scratch.colsum[(dx * h + lo) * plane..(dx * h + hi) * plane], dst);
+    }
+    let lrow = wl * s.c_low;
+    for t in 0..9 {
+        let dkt = &mut dk[(t * ct + s.low_start()) * co..][..s.c_low * co];
+        for yc in 0..hl {
+            let r = WgradRow {
+                input: &low[yc * lrow..][..lrow],
+                w_in: wl,
+                cj: s.c_low,
+                stride: 1,
+                off: 0,
+                g: &scratch.boxsum[(t * hl + yc) * plane..][..plane],
+                cout: co,
+                nq: wl,
+                gstride: 1,
+                gphase: 0,
+            };
+            wgrad_row(isa, &r, dkt);
+        }
+    }
+}
+
+/// The skip channels' part of [`upconv_weight_grad_image`] (kernel and bias) by the general
+/// kernel-gradient rows: a dense 3×3 weight gradient into the skip rows of each tap.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn upconv_skip_wgrad_general(
+    isa: Isa,
+    s: &UpConvSpec,
+    hl: usize,
+    wl: usize,
+    skip: &[f32],
+    g: &[f32],
+    dk: &mut [f32],
+    db: &mut [f32],
+) {
+    let (h, w, co) = (s.k * hl, s.k * wl, s.cout);
+    let (ct, grow, srow) = (s.cin(), w * co, w * s.c_skip);
     for y in 0..h {
         let gr = &g[y * grow..][..grow];
+
         for dy in 0..3 {
             let Some(ys) = (y + dy).checked_sub(1).filter(|&v| v < h) else { continue };
             for dx in 0..3 {
@@ -394,57 +458,60 @@ pub(crate) fn upconv_weight_grad_image(
         }
         bias_grad_row(gr, co, db);
     }
-    // Upsampled part: column box sums C[dx][y][xc], then row box sums S[dy][dx][yc][xc].
-    let geom = Geom { h, w, ho: hl, wo: wl };
-    scratch.colsum.clear();
-    scratch.colsum.resize(3 * h * wl * co, 0.0);
-    for dx in 0..3 {
-        for y in 0..h {
-            for xc in 0..wl {
-                let dst = &mut scratch.colsum[((dx * h + y) * wl + xc) * co..][..co];
-                let lo = (k * xc + 1).saturating_sub(dx);
-                let hi = (k * xc + k + 1 - dx).min(geom.w);
-                for x in lo..hi {
-                    let src = &g[y * grow + x * co..][..co];
-                    dst.iter_mut().zip(src).for_each(|(d, v)| *d += v);
-                }
+}
+
+/// One row of column box sums: `dst[xc] = g[lo] + … + g[hi - 1]` over the pixels
+/// `lo = max(k xc + 1 - dx, 0)`, `hi = min(k xc + k + 1 - dx, w)` of the gradient row `g`
+/// (`co` channels each), added in pixel order from `+0`. Fixed channel counts vectorise.
+fn column_box_sums(co: usize, k: usize, dx: usize, g: &[f32], dst: &mut [f32]) {
+    match co {
+        8 => column_box_sums_c::<8>(co, k, dx, g, dst),
+        16 => column_box_sums_c::<16>(co, k, dx, g, dst),
+        _ => column_box_sums_c::<0>(co, k, dx, g, dst),
+    }
+}
+
+#[inline(always)]
+fn column_box_sums_c<const C: usize>(co: usize, k: usize, dx: usize, g: &[f32], dst: &mut [f32]) {
+    let c = if C > 0 { C } else { co };
+    let w = g.len() / c;
+    for (xc, d) in dst.chunks_exact_mut(c).enumerate() {
+        let lo = (k * xc + 1).saturating_sub(dx);
+        let hi = (k * xc + k + 1 - dx).min(w);
+        let run = &g[lo * c..hi * c];
+        if C > 0 {
+            // In registers: a sum kept in `d` would wait on its own store for every pixel.
+            let mut acc = [0.0f32; C];
+            for px in run.chunks_exact(C) {
+                acc.iter_mut().zip(px).for_each(|(s, v)| *s += v);
+            }
+            d.copy_from_slice(&acc);
+        } else {
+            d.fill(0.0);
+            for px in run.chunks_exact(c) {
+                d.iter_mut().zip(px).for_each(|(s, v)| *s += v);
             }
         }
     }
-    scratch.boxsum.clear();
-    scratch.boxsum.resize(9 * hl * wl * co, 0.0);
-    let plane = wl * co;
-    for dy in 0..3 {
-        for dx in 0..3 {
-            for yc in 0..hl {
-                let dst = &mut scratch.boxsum[((dy * 3 + dx) * hl + yc) * plane..][..plane];
-                let lo = (k * yc + 1).saturating_sub(dy);
-                let hi = (k * yc + k + 1 - dy).min(geom.h);
-                for y in lo..hi {
-                    let src = &scratch.colsum[(dx * h + y) * plane..][..plane];
-                    dst.iter_mut().zip(src).for_each(|(d, v)| *d += v);
-                }
-            }
+}
+
+/// `dst[i] = rows[0][i] + rows[1][i] + …`, added in row order from `+0`, where `rows` holds
+/// whole rows of `dst.len()` floats; 8 floats at a time, in registers.
+fn row_box_sums(rows: &[f32], dst: &mut [f32]) {
+    const L: usize = 8;
+    let n = dst.len();
+    let count = rows.len() / n.max(1);
+    let whole = n - n % L;
+    for i in (0..whole).step_by(L) {
+        let mut acc = [0.0f32; L];
+        for r in 0..count {
+            let src = &rows[r * n + i..][..L];
+            acc.iter_mut().zip(src).for_each(|(s, v)| *s += v);
         }
+        dst[i..i + L].copy_from_slice(&acc);
     }
-    let lrow = wl * s.c_low;
-    for t in 0..9 {
-        let dkt = &mut dk[(t * ct + s.low_start()) * co..][..s.c_low * co];
-        for yc in 0..hl {
-            let r = WgradRow {
-                input: &low[yc * lrow..][..lrow],
-                w_in: wl,
-                cj: s.c_low,
-                stride: 1,
-                off: 0,
-                g: &scratch.boxsum[(t * hl + yc) * plane..][..plane],
-                cout: co,
-                nq: wl,
-                gstride: 1,
-                gphase: 0,
-            };
-            wgrad_row(isa, &r, dkt);
-        }
+    for (i, d) in dst.iter_mut().enumerate().skip(whole) {
+        *d = (0..count).fold(0.0, |s, r| s + rows[r * n + i]);
     }
 }
 
