@@ -380,41 +380,44 @@ pub(crate) fn upconv_weight_grad_image(
     } else {
         upconv_skip_wgrad_general(isa, s, hl, wl, skip, g, dk, db);
     }
-    // Upsampled part: column box sums C[dx][y][xc], then row box sums S[dy][dx][yc][xc]. Every
-    // entry of both is written (so neither needs clearing), each sum added in pixel order
-    // from `+0`.
-    let plane = wl * co;
-    scratch.colsum.resize(3 * h * plane, 0.0);
-    for (y, grow) in g.chunks_exact(grow).take(h).enumerate() {
-        for dx in 0..3 {
-            column_box_sums(co, k, dx, grow, &mut scratch.colsum[(dx * h + y) * plane..][..plane]);
-        }
-    }
-    scratch.boxsum.resize(9 * hl * plane, 0.0);
-    for (i, dst) in scratch.boxsum.chunks_exact_mut(plane).enumerate() {
-        let (t, yc) = (i / hl, i % hl);
-        let (dy, dx) = (t / 3, t % 3);
-        let lo = (k * yc + 1).saturating_sub(dy);
-        let hi = (k * yc + k + 1 - dy).min(h);
-        row_box_sums(&scratch.colsum[(dx * h + lo) * plane..(dx * h + hi) * plane], dst);
-    }
+    // Upsampled part, one low-resolution row `yc` at a time (so no image-sized sum is ever
+    // stored): column box sums C[dx][y] of the k + 2 gradient rows its taps reach, the row box
+    // sums S[dy][dx] over them, then the nine taps' kernel-gradient rows. Each sum is added
+    // in pixel order from `+0`, and each tap's rows in `yc` order, as one image-wide pass
+    // would.
+    let (plane, nrows) = (wl * co, k + 2);
+    scratch.colsum.resize(3 * nrows * plane, 0.0);
+    scratch.boxsum.resize(9 * plane, 0.0);
     let lrow = wl * s.c_low;
-    for t in 0..9 {
-        let dkt = &mut dk[(t * ct + s.low_start()) * co..][..s.c_low * co];
-        for yc in 0..hl {
+    for yc in 0..hl {
+        let (y0, y1) = ((k * yc + 1).saturating_sub(2), (k * yc + k + 1).min(h));
+        for (r, grad_row) in g[y0 * grow..y1 * grow].chunks_exact(grow).enumerate() {
+            for dx in 0..3 {
+                let dst = &mut scratch.colsum[(dx * nrows + r) * plane..][..plane];
+                column_box_sums(co, k, dx, grad_row, dst);
+            }
+        }
+        for (t, dst) in scratch.boxsum.chunks_exact_mut(plane).enumerate() {
+            let (dy, dx) = (t / 3, t % 3);
+            let lo = (k * yc + 1).saturating_sub(dy) - y0;
+            let hi = (k * yc + k + 1 - dy).min(h) - y0;
+            let base = dx * nrows * plane;
+            row_box_sums(&scratch.colsum[base + lo * plane..base + hi * plane], dst);
+        }
+        for t in 0..9 {
             let r = WgradRow {
                 input: &low[yc * lrow..][..lrow],
                 w_in: wl,
                 cj: s.c_low,
                 stride: 1,
                 off: 0,
-                g: &scratch.boxsum[(t * hl + yc) * plane..][..plane],
+                g: &scratch.boxsum[t * plane..][..plane],
                 cout: co,
                 nq: wl,
                 gstride: 1,
                 gphase: 0,
             };
-            wgrad_row(isa, &r, dkt);
+            wgrad_row(isa, &r, &mut dk[(t * ct + s.low_start()) * co..][..s.c_low * co]);
         }
     }
 }
