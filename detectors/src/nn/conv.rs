@@ -1207,6 +1207,35 @@ mod span_tests {
         }
     }
 
+    /// The input gradient written through the input's ReLU in one pass has the bits of the
+    /// input gradient followed by [`relu_mask`], on the planar, pointwise and general paths.
+    #[test]
+    fn masked_input_gradient_matches_gradient_then_mask() {
+        let (h, w) = (19, 37);
+        let g = Geom { h, w, ho: h, wo: w };
+        let cases = [Conv2dSpec::same3x3(8, 8, true), Conv2dSpec::same3x3(4, 6, true), {
+            Conv2dSpec { kh: 1, kw: 1, cin: 8, cout: 1, padding: Padding::Same, relu: false }
+        }];
+        for (ci, s) in cases.iter().enumerate() {
+            let seed = 1300 + 10 * ci as u64;
+            let gout = rand_vec(h * w * s.cout, seed);
+            let kernel = rand_vec(s.kernel_len(), seed + 1);
+            let act: Vec<f32> = rand_vec(h * w * s.cin, seed + 2);
+            let mut kt = Vec::new();
+            transpose_kernel(s.kh, s.kw, s.cin, s.cout, &kernel, &mut kt);
+            for par in [false, true] {
+                let mut plain = vec![f32::NAN; h * w * s.cin];
+                conv_input_grad_image(Isa::detect(), s, g, &gout, &kt, &mut plain, false, par);
+                let mut want = vec![f32::NAN; plain.len()];
+                relu_mask(&act, &plain, &mut want);
+                let mut got = vec![f32::NAN; plain.len()];
+                conv_input_grad_masked(Isa::detect(), s, g, &gout, &kt, &mut got, &act, par);
+                assert_eq!(bits(&got), bits(&want), "case {ci}, par {par}");
+                assert!(got.iter().zip(&act).any(|(&v, &a)| a <= 0.0 && v == 0.0));
+            }
+        }
+    }
+
     #[test]
     fn spans_bound_the_non_zero_receptive_fields() {
         let s = Conv2dSpec { kh: 3, kw: 3, cin: 1, cout: 1, padding: Padding::Same, relu: false };
