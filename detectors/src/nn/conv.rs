@@ -550,18 +550,15 @@ pub(crate) fn conv_weight_grad_general(
             }
             for dx in 0..s.kw {
                 let t = dy * s.kw + dx;
-                let r = WgradRow {
-                    input: irow,
-                    w_in: g.w,
-                    cj: s.cin,
-                    stride: 1,
-                    off: dx as isize - pl as isize,
-                    g: grow,
-                    cout: s.cout,
-                    nq: g.wo,
-                    gstride: 1,
-                    gphase: 0,
-                };
+                let r = WgradRow::stride_one(
+                    irow,
+                    g.w,
+                    s.cin,
+                    dx as isize - pl as isize,
+                    grow,
+                    s.cout,
+                    g.wo,
+                );
                 wgrad_row(isa, &r, &mut dk[t * kmat..][..kmat]);
             }
         }
@@ -945,18 +942,15 @@ fn conv_weight_grad_batch(
                 if xa >= xb {
                     continue;
                 }
-                let r = WgradRow {
-                    input: &x[yi * row_len_in..][..row_len_in],
-                    w_in: g.w,
-                    cj: s.cin,
-                    stride: 1,
-                    off: (xa + dx) as isize - pl as isize,
-                    g: &gr[yo * row_len_g + xa * s.cout..][..(xb - xa) * s.cout],
-                    cout: s.cout,
-                    nq: xb - xa,
-                    gstride: 1,
-                    gphase: 0,
-                };
+                let r = WgradRow::stride_one(
+                    &x[yi * row_len_in..][..row_len_in],
+                    g.w,
+                    s.cin,
+                    (xa + dx) as isize - pl as isize,
+                    &gr[yo * row_len_g + xa * s.cout..][..(xb - xa) * s.cout],
+                    s.cout,
+                    xb - xa,
+                );
                 wgrad_row(isa, &r, dkt);
             }
         }

@@ -449,6 +449,22 @@ pub(crate) struct WgradRow<'a> {
     pub gphase: usize,
 }
 
+impl<'a> WgradRow<'a> {
+    /// A row with one input pixel per slot and gradient pixel `q` for slot `q` (every layer
+    /// but the strided ones): slot `q` reads input pixel `q + off`.
+    pub fn stride_one(
+        input: &'a [f32],
+        w_in: usize,
+        cj: usize,
+        off: isize,
+        g: &'a [f32],
+        cout: usize,
+        nq: usize,
+    ) -> Self {
+        Self { input, w_in, cj, stride: 1, off, g, cout, nq, gstride: 1, gphase: 0 }
+    }
+}
+
 /// # Safety
 /// Must run inside code compiled for `V`'s instruction set.
 #[inline(always)]

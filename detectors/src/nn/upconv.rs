@@ -405,18 +405,15 @@ pub(crate) fn upconv_weight_grad_image(
             row_box_sums(&scratch.colsum[base + lo * plane..base + hi * plane], dst);
         }
         for t in 0..9 {
-            let r = WgradRow {
-                input: &low[yc * lrow..][..lrow],
-                w_in: wl,
-                cj: s.c_low,
-                stride: 1,
-                off: 0,
-                g: &scratch.boxsum[t * plane..][..plane],
-                cout: co,
-                nq: wl,
-                gstride: 1,
-                gphase: 0,
-            };
+            let r = WgradRow::stride_one(
+                &low[yc * lrow..][..lrow],
+                wl,
+                s.c_low,
+                0,
+                &scratch.boxsum[t * plane..][..plane],
+                co,
+                wl,
+            );
             wgrad_row(isa, &r, &mut dk[(t * ct + s.low_start()) * co..][..s.c_low * co]);
         }
     }
@@ -439,22 +436,18 @@ pub(crate) fn upconv_skip_wgrad_general(
     let (ct, grow, srow) = (s.cin(), w * co, w * s.c_skip);
     for y in 0..h {
         let gr = &g[y * grow..][..grow];
-
         for dy in 0..3 {
             let Some(ys) = (y + dy).checked_sub(1).filter(|&v| v < h) else { continue };
             for dx in 0..3 {
-                let r = WgradRow {
-                    input: &skip[ys * srow..][..srow],
-                    w_in: w,
-                    cj: s.c_skip,
-                    stride: 1,
-                    off: dx as isize - 1,
-                    g: gr,
-                    cout: co,
-                    nq: w,
-                    gstride: 1,
-                    gphase: 0,
-                };
+                let r = WgradRow::stride_one(
+                    &skip[ys * srow..][..srow],
+                    w,
+                    s.c_skip,
+                    dx as isize - 1,
+                    gr,
+                    co,
+                    w,
+                );
                 let t = dy * 3 + dx;
                 wgrad_row(isa, &r, &mut dk[(t * ct + s.skip_start()) * co..][..s.c_skip * co]);
             }
