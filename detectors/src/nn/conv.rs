@@ -875,6 +875,15 @@ fn conv_forward_image_spans(
 /// Output rows below which images, not rows, run in parallel (a dense layer has one row).
 const MIN_ROWS_PARALLEL: usize = 8;
 
+/// Whether a batch layer runs its images in parallel (each image's rows on one thread) rather
+/// than each image's rows in parallel, one image after the other: for images of few rows, and
+/// for batches of at least two images a thread, where one parallel region a layer replaces one
+/// an image (a 32² patch layer lasts a few µs, about what waking a worker costs). Both give
+/// the same bits: rows are computed independently.
+fn images_in_parallel(n: usize, rows: usize) -> bool {
+    rows < MIN_ROWS_PARALLEL || n >= 2 * rayon::current_num_threads()
+}
+
 /// Forward pass over a batch: `act(bias + input ⋆ kernel)`, rows in parallel (images, for
 /// outputs of few rows). Only each row's [`output_spans`] is computed; the result is
 /// bit-identical to the dense kernel's over the whole image.
@@ -896,7 +905,7 @@ pub fn conv2d(input: &Nhwc, kernel: &[f32], bias: &[f32], s: &Conv2dSpec) -> Res
         output_spans(s, g, src, spans);
         conv_forward_image_spans(isa, s, g, src, kernel, bias, spans, &zero, dst, par);
     };
-    if g.ho >= MIN_ROWS_PARALLEL {
+    if !images_in_parallel(input.n, g.ho) {
         let mut spans = Vec::new();
         for (src, dst) in input.data.chunks_exact(ilen).zip(out.data.chunks_exact_mut(olen)) {
             one(src, dst, &mut spans, true);
@@ -1036,7 +1045,7 @@ pub fn conv2d_backward_into(
         conv_input_grad_image(isa, s, g, gi, &kt, dst, false, par);
     };
     let pairs = masked.chunks_exact(olen).zip(grad_in.data.chunks_exact_mut(ilen));
-    if g.h >= MIN_ROWS_PARALLEL {
+    if !images_in_parallel(input.n, g.h) {
         pairs.for_each(|(gi, dst)| per_image(gi, dst, true));
     } else {
         masked

@@ -91,7 +91,10 @@ fn pool_c<const C: usize>(
     input: &[f32],
     out: &mut [f32],
 ) {
-    let c = if C > 0 { C } else { c };
+    if C == 0 {
+        return pool_blocked(s, w, c, ho, wo, input, out);
+    }
+    let c = C;
     for yo in 0..ho {
         for xo in 0..wo {
             let dst = &mut out[(yo * wo + xo) * c..][..c];
@@ -107,6 +110,57 @@ fn pool_c<const C: usize>(
             }
         }
     }
+}
+
+/// [`pool_c`] for a channel count known only at run time (the pallet nets' 40 and 25): blocks of
+/// 16, then 8, then single channels, each block's running maxima kept in registers over the
+/// window instead of read and written in `out` once per window pixel. Every channel sees the
+/// same selects in the same (row-major window) order, so the bits are [`pool_c`]'s.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pool_blocked(
+    s: PoolSpec,
+    w: usize,
+    c: usize,
+    ho: usize,
+    wo: usize,
+    input: &[f32],
+    out: &mut [f32],
+) {
+    for yo in 0..ho {
+        for xo in 0..wo {
+            let dst = &mut out[(yo * wo + xo) * c..][..c];
+            let origin = (yo * s.stride * w + xo * s.stride) * c;
+            let mut c0 = 0;
+            while c0 + 16 <= c {
+                window_max::<16>(s, w, c, &input[origin + c0..], &mut dst[c0..c0 + 16]);
+                c0 += 16;
+            }
+            if c0 + 8 <= c {
+                window_max::<8>(s, w, c, &input[origin + c0..], &mut dst[c0..c0 + 8]);
+                c0 += 8;
+            }
+            while c0 < c {
+                window_max::<1>(s, w, c, &input[origin + c0..], &mut dst[c0..c0 + 1]);
+                c0 += 1;
+            }
+        }
+    }
+}
+
+/// Maxima of `L` channels over one window whose top-left pixel's first channel is `src[0]`.
+#[inline(always)]
+fn window_max<const L: usize>(s: PoolSpec, w: usize, c: usize, src: &[f32], dst: &mut [f32]) {
+    let mut acc = [f32::NEG_INFINITY; L];
+    for dy in 0..s.k {
+        for dx in 0..s.k {
+            let v: &[f32; L] = src[(dy * w + dx) * c..][..L].try_into().expect("L lanes");
+            for (a, &v) in acc.iter_mut().zip(v) {
+                *a = if v > *a { v } else { *a };
+            }
+        }
+    }
+    dst.copy_from_slice(&acc);
 }
 
 /// One image: adds each window's output gradient to the first input equal to its maximum.
@@ -192,4 +246,59 @@ pub fn max_pool_backward(
         |((x, (y, g)), gi)| max_pool_backward_image(s, input.h, input.w, input.c, x, y, g, gi),
     );
     Ok(grad_in)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The select loop of [`pool_c`] with the maxima kept in `out`, one window pixel at a time.
+    fn pixel_loop(s: PoolSpec, h: usize, w: usize, c: usize, input: &[f32]) -> Vec<f32> {
+        let (ho, wo) = s.out_size(h, w).expect("fits");
+        let mut out = vec![f32::NEG_INFINITY; ho * wo * c];
+        for yo in 0..ho {
+            for xo in 0..wo {
+                for dy in 0..s.k {
+                    for dx in 0..s.k {
+                        let (y, x) = (yo * s.stride + dy, xo * s.stride + dx);
+                        for ch in 0..c {
+                            let v = input[(y * w + x) * c + ch];
+                            let d = &mut out[(yo * wo + xo) * c + ch];
+                            *d = if v > *d { v } else { *d };
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn blocked_pooling_keeps_the_bits_of_the_pixel_loop() {
+        // Channel counts that take the 16-, 8- and 1-lane blocks (the pallet nets' 40 and 25),
+        // with NaNs, ±0 ties, infinities and repeated values among negative inputs, so that
+        // the specials are often a window's maximum.
+        let specials = [f32::NAN, -0.0, 0.0, f32::INFINITY, f32::NEG_INFINITY, 1.5, 1.5];
+        for c in [1, 5, 8, 17, 25, 40] {
+            let (h, w) = (13, 11);
+            let input: Vec<f32> = (0..h * w * c)
+                .map(|i| {
+                    let r = (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
+                    if r.is_multiple_of(3) {
+                        specials[(r / 3) as usize % specials.len()]
+                    } else {
+                        -(r as f32)
+                    }
+                })
+                .collect();
+            for s in [PoolSpec { k: 3, stride: 1 }, PoolSpec { k: 5, stride: 2 }] {
+                let (ho, wo) = s.out_size(h, w).unwrap();
+                let mut out = vec![0.0; ho * wo * c];
+                max_pool_image(s, h, w, c, &input, &mut out);
+                let want = pixel_loop(s, h, w, c, &input);
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&out), bits(&want), "c {c}, pool {}/{}", s.k, s.stride);
+            }
+        }
+    }
 }
