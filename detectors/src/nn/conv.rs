@@ -1084,6 +1084,55 @@ mod span_tests {
         (0..n).map(|_| rng.random_range(-0.5f32..0.5)).collect()
     }
 
+    /// A batch of patches runs images in parallel ([`images_in_parallel`]); one image alone
+    /// runs its rows in parallel. Forward outputs and input gradients have the same bits either
+    /// way, on 1 and on 2 threads (the pallet patch net's layers, a 3-channel and a planar one).
+    #[test]
+    fn images_or_rows_in_parallel_give_the_same_bits() {
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (cin, cout) in [(3, 40), (40, 40), (8, 8)] {
+            let s = Conv2dSpec { kh: 3, kw: 3, cin, cout, padding: Padding::Same, relu: true };
+            let n = 9;
+            let x = boxed(n, 32, 32, cin, [2, 30, 0, 32], 5 + cin as u64);
+            let k = rand_vec(9 * cin * cout, 6);
+            let b = rand_vec(cout, 7);
+            let run = || {
+                let y = conv2d(&x, &k, &b, &s).unwrap();
+                let g = Nhwc::from_vec(n, 32, 32, cout, rand_vec(y.len(), 8));
+                let (mut dk, mut db) = (vec![0.0; k.len()], vec![0.0; cout]);
+                let gi = conv2d_backward(&x, &k, &s, &y, &g, &mut dk, &mut db).unwrap();
+                let mut alone = (Vec::new(), Vec::new());
+                let per = 32 * 32;
+                for i in 0..n {
+                    let xi = Nhwc::from_vec(
+                        1,
+                        32,
+                        32,
+                        cin,
+                        x.data[i * per * cin..][..per * cin].to_vec(),
+                    );
+                    let yi = conv2d(&xi, &k, &b, &s).unwrap();
+                    let gg = Nhwc::from_vec(
+                        1,
+                        32,
+                        32,
+                        cout,
+                        g.data[i * per * cout..][..per * cout].to_vec(),
+                    );
+                    let (mut dk1, mut db1) = (vec![0.0; k.len()], vec![0.0; cout]);
+                    let gi1 = conv2d_backward(&xi, &k, &s, &yi, &gg, &mut dk1, &mut db1).unwrap();
+                    alone.0.extend(yi.data);
+                    alone.1.extend(gi1.data);
+                }
+                assert_eq!(bits(&y.data), bits(&alone.0), "{cin}->{cout}: forward");
+                assert_eq!(bits(&gi.data), bits(&alone.1), "{cin}->{cout}: input gradient");
+                (bits(&y.data), bits(&gi.data))
+            };
+            let pool = |t| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+            assert_eq!(pool(1).install(run), pool(2).install(run), "{cin}->{cout}: threads");
+        }
+    }
+
     fn bits(v: &[f32]) -> Vec<u32> {
         v.iter().map(|x| x.to_bits()).collect()
     }
