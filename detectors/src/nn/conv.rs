@@ -884,8 +884,9 @@ fn images_in_parallel(n: usize, rows: usize) -> bool {
     rows < MIN_ROWS_PARALLEL || n >= 2 * rayon::current_num_threads()
 }
 
-/// Forward pass over a batch: `act(bias + input ⋆ kernel)`, rows in parallel (images, for
-/// outputs of few rows). Only each row's [`output_spans`] is computed; the result is
+/// Forward pass over a batch: `act(bias + input ⋆ kernel)`, each image's rows in parallel, or
+/// the images in parallel ([`images_in_parallel`]: outputs of few rows, or batches of at least
+/// two images a thread). Only each row's [`output_spans`] is computed; the result is
 /// bit-identical to the dense kernel's over the whole image.
 pub fn conv2d(input: &Nhwc, kernel: &[f32], bias: &[f32], s: &Conv2dSpec) -> Result<Nhwc> {
     check_params(s, kernel, bias)?;
@@ -1089,7 +1090,6 @@ mod span_tests {
     /// way, on 1 and on 2 threads (the pallet patch net's layers, a 3-channel and a planar one).
     #[test]
     fn images_or_rows_in_parallel_give_the_same_bits() {
-        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for (cin, cout) in [(3, 40), (40, 40), (8, 8)] {
             let s = Conv2dSpec { kh: 3, kw: 3, cin, cout, padding: Padding::Same, relu: true };
             let n = 9;
