@@ -77,9 +77,11 @@ fn pool_image_generic<const FMA: bool, const WIDE: bool>(
     }
 }
 
-/// The pooling loop for `C` channels (`c` when `C == 0`). The maximum is a select, `if v > m
-/// { v } else { m }` (a NaN input never replaces the running maximum, and of equal values the
-/// first is kept), which compiles to one vector `max` per pixel.
+/// The pooling loop for `C` channels (`c` when `C == 0`, e.g. the pallet nets' 40 and 25):
+/// blocks of 16, then 8, then single channels, each block's running maxima kept in registers
+/// over the window. The maximum is a select, `if v > m { v } else { m }` (a NaN input never
+/// replaces the running maximum, and of equal values the first is kept), taken in row-major
+/// window order for every channel.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn pool_c<const C: usize>(
@@ -91,42 +93,7 @@ fn pool_c<const C: usize>(
     input: &[f32],
     out: &mut [f32],
 ) {
-    if C == 0 {
-        return pool_blocked(s, w, c, ho, wo, input, out);
-    }
-    let c = C;
-    for yo in 0..ho {
-        for xo in 0..wo {
-            let dst = &mut out[(yo * wo + xo) * c..][..c];
-            dst.fill(f32::NEG_INFINITY);
-            for dy in 0..s.k {
-                let y = yo * s.stride + dy;
-                let row = &input[(y * w + xo * s.stride) * c..][..s.k * c];
-                for src in row.chunks_exact(c) {
-                    for (d, &v) in dst.iter_mut().zip(src) {
-                        *d = if v > *d { v } else { *d };
-                    }
-                }
-            }
-        }
-    }
-}
-
-/// [`pool_c`] for a channel count known only at run time (the pallet nets' 40 and 25): blocks of
-/// 16, then 8, then single channels, each block's running maxima kept in registers over the
-/// window instead of read and written in `out` once per window pixel. Every channel sees the
-/// same selects in the same (row-major window) order, so the bits are [`pool_c`]'s.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn pool_blocked(
-    s: PoolSpec,
-    w: usize,
-    c: usize,
-    ho: usize,
-    wo: usize,
-    input: &[f32],
-    out: &mut [f32],
-) {
+    let c = if C > 0 { C } else { c };
     for yo in 0..ho {
         for xo in 0..wo {
             let dst = &mut out[(yo * wo + xo) * c..][..c];
@@ -252,7 +219,8 @@ pub fn max_pool_backward(
 mod tests {
     use super::*;
 
-    /// The select loop of [`pool_c`] with the maxima kept in `out`, one window pixel at a time.
+    /// The select loop with the maxima kept in `out`, one window pixel at a time (the pooling
+    /// loop before the register blocks).
     fn pixel_loop(s: PoolSpec, h: usize, w: usize, c: usize, input: &[f32]) -> Vec<f32> {
         let (ho, wo) = s.out_size(h, w).expect("fits");
         let mut out = vec![f32::NEG_INFINITY; ho * wo * c];
@@ -275,11 +243,12 @@ mod tests {
 
     #[test]
     fn blocked_pooling_keeps_the_bits_of_the_pixel_loop() {
-        // Channel counts that take the 16-, 8- and 1-lane blocks (the pallet nets' 40 and 25),
+        // Channel counts that take the 16-, 8- and 1-lane blocks (the pallet nets' 40 and 25,
+        // and the U-Net's 8 to 64, compiled for their constant count),
         // with NaNs, ±0 ties, infinities and repeated values among negative inputs, so that
         // the specials are often a window's maximum.
         let specials = [f32::NAN, -0.0, 0.0, f32::INFINITY, f32::NEG_INFINITY, 1.5, 1.5];
-        for c in [1, 5, 8, 17, 25, 40] {
+        for c in [1, 5, 8, 16, 17, 25, 32, 40, 64] {
             let (h, w) = (13, 11);
             let input: Vec<f32> = (0..h * w * c)
                 .map(|i| {
