@@ -10,6 +10,8 @@
 //!   outside the detected box, which the fast path exploits exactly (`nn::conv2d` computes only
 //!   the output rows' spans that see a non-zero input; bit-identical to the dense kernel).
 //!
+//! Biases are seeded non-zero, as a trained net's are ([`with_nonzero_biases`]): with zero
+//! biases the fast path would also skip the second convolution away from the scan pixels.
 //! Inputs are synthetic but shaped like the real ones: sparse scan pixels in 3 channels; for
 //! the classifier, a 17-pixel box (a pallet face 3 m ahead) on an empty canvas. After the
 //! group, the per-image medians and the ratios to stock candle are printed.
@@ -28,6 +30,7 @@ use scanbench_detectors::nn::{
 use scanbench_detectors::pallet::{classifier_config, patch_net_config};
 
 use super::cnn::median_ns;
+use super::pallets::with_nonzero_biases;
 
 const LR: f32 = 0.03;
 
@@ -202,7 +205,7 @@ pub fn group(c: &mut Criterion) {
     let mut g = c.benchmark_group("cnn");
     let (mut lines, mut unsupported) = (Vec::new(), Vec::new());
     for case in &cases {
-        let mut fast = Sequential::new(case.config.clone(), 9).expect("net");
+        let mut fast = with_nonzero_biases(case.config.clone(), 9);
         let stock = StockSequential::from_fast(&case.config, &fast).expect("stock net");
         let (nf, nt) = (case.forward.n, case.train.n);
         let (t_fast, labels) = targets(nt);

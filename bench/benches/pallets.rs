@@ -1,8 +1,8 @@
 //! Criterion group `pallets`: the thesis pipeline on one simulated S3000 scan (761 beams) of
 //! the EMARO lab with a Euro pallet 3 m ahead: drawing the 250² image, region proposals, and
 //! the whole detection (proposals → patch network → NMS) with the `ci` preset's narrow network
-//! and the thesis' Table 5.3 network (2.3 M parameters; seeded weights: the cost does not
-//! depend on training), the classifier stage on one box at both presets' canvases, and whole
+//! and the thesis' Table 5.3 network (2.3 M parameters; seeded weights and non-zero biases:
+//! see [`with_nonzero_biases`]), the classifier stage on one box at both presets' canvases, and whole
 //! frames: a 40-frame `pallet_tracks` path through detector, classifier, tracker and pose (the
 //! thesis: 11-12 s in MATLAB; target 0.2 s). Untrained weights decide arbitrarily, so the path
 //! benches pass every box NMS keeps to the classifier (threshold 0) and every box it scores to
@@ -12,7 +12,9 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion};
-use scanbench_detectors::nn::Sequential;
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+use scanbench_detectors::nn::{Sequential, SequentialConfig, Trainable};
 use scanbench_detectors::pallet::{
     DetectorConfig, ImageConfig, PalletClassifier, PalletDetector, PalletTracker, ProposalConfig,
     ScanImage, TrackerConfig, classifier_config, patch_net_config, propose, shown_track_poses,
@@ -20,6 +22,20 @@ use scanbench_detectors::pallet::{
 };
 use scanbench_sim::record::Simulator;
 use scanbench_sim::scenario::recipe::{Overrides, Recipe};
+
+/// A seeded network whose biases are drawn uniformly from ±0.1 instead of
+/// [`Sequential::new`]'s zeros. The cost of the sparse convolutions depends on the biases, not
+/// on the kernels: with zero biases every ReLU output away from the scan's pixels is zero and
+/// the next layer skips it, so an untrained net would time a cheaper pass than a trained one,
+/// whose biases are not zero.
+pub fn with_nonzero_biases(config: SequentialConfig, seed: u64) -> Sequential {
+    let mut net = Sequential::new(config, seed).expect("net");
+    let mut rng = StdRng::seed_from_u64(seed ^ 0xb1a5);
+    for p in net.params_mut().iter_mut().filter(|p| p.name.ends_with("/bias")) {
+        p.value.iter_mut().for_each(|v| *v = rng.random_range(-0.1..0.1));
+    }
+    net
+}
 
 /// The scans of the 40-frame `pallet_tracks` path `index` (index 3: two pallets).
 fn pallet_path(index: u32) -> Vec<scanbench_types::LaserScan> {
@@ -74,7 +90,7 @@ pub fn group(c: &mut Criterion) {
         nms_overlap: 0.3,
     };
     for (name, filters, hidden) in [("ci_8x16", 8, 16), ("thesis_40x64", 40, 64)] {
-        let net = Sequential::new(patch_net_config(32, filters, hidden), 5).expect("net");
+        let net = with_nonzero_biases(patch_net_config(32, filters, hidden), 5);
         let det = PalletDetector { net, config, classifier: None };
         g.bench_with_input(BenchmarkId::new("detect_scan", name), &name, |b, _| {
             b.iter(|| det.detect(black_box(&scan)))
@@ -86,7 +102,7 @@ pub fn group(c: &mut Criterion) {
     for (name, canvas, k, filters) in
         [("ci_64_k5x8", 64, 5, 8), ("standard_125_k10x25", 125, 10, 25)]
     {
-        let net = Sequential::new(classifier_config(canvas, k, filters, 5), 6).expect("net");
+        let net = with_nonzero_biases(classifier_config(canvas, k, filters, 5), 6);
         let clf = PalletClassifier { net, canvas, threshold: 0.5 };
         g.bench_with_input(BenchmarkId::new("classify_box", name), &name, |b, _| {
             b.iter(|| clf.probabilities(black_box(&image), &boxes).expect("forward"))
@@ -98,8 +114,8 @@ pub fn group(c: &mut Criterion) {
     for (name, filters, hidden, canvas, k, cf) in
         [("ci", 8, 16, 64, 5, 8), ("standard", 40, 64, 125, 10, 25)]
     {
-        let net = Sequential::new(patch_net_config(32, filters, hidden), 5).expect("net");
-        let cnet = Sequential::new(classifier_config(canvas, k, cf, 5), 6).expect("net");
+        let net = with_nonzero_biases(patch_net_config(32, filters, hidden), 5);
+        let cnet = with_nonzero_biases(classifier_config(canvas, k, cf, 5), 6);
         let classifier = Some(PalletClassifier { net: cnet, canvas, threshold: 0.0 });
         let det = PalletDetector {
             net,

@@ -832,43 +832,175 @@ pub(crate) fn output_spans(
     }
 }
 
-/// The output at a pixel whose input window is all zeros, `act(bias)`, computed by the dense
-/// kernel itself on a zero window (so bit-identical to what it computes there).
-fn zero_response(isa: Isa, s: &Conv2dSpec, kernel: &[f32], bias: &[f32]) -> Vec<f32> {
+/// The output at a pixel whose input window is the background `bg` (one value per input
+/// channel) everywhere, computed by the dense kernel itself on such a window, so bit-identical
+/// to what it computes there. With an all-zero `bg` this is `act(bias)`.
+fn background_response(
+    isa: Isa,
+    s: &Conv2dSpec,
+    kernel: &[f32],
+    bias: &[f32],
+    bg: &[f32],
+) -> Vec<f32> {
     let valid = Conv2dSpec { padding: Padding::Valid, ..*s };
-    let patch = vec![0.0f32; s.kh * s.kw * s.cin];
+    let patch: Vec<f32> = bg.iter().copied().cycle().take(s.kh * s.kw * s.cin).collect();
     let mut out = vec![0.0f32; s.cout];
     let g = Geom { h: s.kh, w: s.kw, ho: 1, wo: 1 };
     conv_forward_image(isa, &valid, g, &patch, kernel, bias, &mut out, false);
     out
 }
 
-/// [`conv_forward_image`] computing only each row's `spans` and filling the rest with `zero`,
-/// the all-zero response: the same bits, at the cost of the non-zero region only.
+/// Gaps of at most this many background pixels between two runs are computed rather than
+/// filled: a run costs a few taps to set up and its blocks are narrower.
+const RUN_GAP: usize = 2;
+
+/// Each output row's runs of pixels the kernel must compute, and the scratch to find them.
+#[derive(Debug, Default)]
+pub(crate) struct Runs {
+    /// Runs `xa..xb` of every row in order; row `yo`'s are `runs[starts[yo]..starts[yo + 1]]`.
+    runs: Vec<(usize, usize)>,
+    starts: Vec<usize>,
+    /// Whether each input pixel differs from the background.
+    differs: Vec<bool>,
+    /// Per input column: whether a row of the current window differs there (prefix counts).
+    column: Vec<u32>,
+}
+
+impl Runs {
+    /// The runs of output row `yo`.
+    fn row(&self, yo: usize) -> &[(usize, usize)] {
+        &self.runs[self.starts[yo]..self.starts[yo + 1]]
+    }
+
+    /// Finds the output pixels of one image whose receptive field holds an input pixel that
+    /// differs from the background `bg` or, when `bg` is not all zero, reaches into the zero
+    /// padding. Everywhere else the window is `bg` in every tap, so the kernel computes there
+    /// exactly [`background_response`]: skipping those pixels changes no bit. A pixel differs
+    /// when any channel's bits differ from `bg`'s, except that with an all-zero `bg` every
+    /// zero (`-0.0` too) is background: a zero product then adds nothing to an accumulator
+    /// that starts at `+0`, whatever the order. When `skip` is false every pixel is computed.
+    pub(crate) fn find(&mut self, s: &Conv2dSpec, g: Geom, input: &[f32], bg: &[f32], skip: bool) {
+        let (pt, pl) = s.pads();
+        self.runs.clear();
+        self.starts.clear();
+        let zero_bg = bg.iter().all(|&b| b == 0.0);
+        if !skip || s.cin == 0 || g.w == 0 {
+            for _ in 0..g.ho {
+                self.starts.push(self.runs.len());
+                if g.wo > 0 {
+                    self.runs.push((0, g.wo));
+                }
+            }
+            self.starts.push(self.runs.len());
+            return;
+        }
+        self.differs.clear();
+        self.differs.extend(input.chunks_exact(s.cin).map(|px| {
+            if zero_bg {
+                px.iter().any(|&v| v != 0.0)
+            } else {
+                px.iter().zip(bg).any(|(v, b)| v.to_bits() != b.to_bits())
+            }
+        }));
+        let row_differs: Vec<bool> =
+            self.differs.chunks_exact(g.w).map(|r| r.iter().any(|&d| d)).collect();
+        for yo in 0..g.ho {
+            self.starts.push(self.runs.len());
+            // Columns of the window's rows that differ; a row in the padding differs
+            // everywhere unless the background is zero.
+            let mut rows = 0;
+            let mut padded = false;
+            self.column.clear();
+            self.column.resize(g.w + 1, 0);
+            for dy in 0..s.kh {
+                match (yo + dy).checked_sub(pt).filter(|&y| y < g.h) {
+                    None => padded |= !zero_bg,
+                    Some(yi) if row_differs[yi] => {
+                        rows += 1;
+                        let d = &self.differs[yi * g.w..][..g.w];
+                        for (c, &v) in self.column[1..].iter_mut().zip(d) {
+                            *c |= u32::from(v);
+                        }
+                    }
+                    Some(_) => {}
+                }
+            }
+            if padded {
+                self.runs.push((0, g.wo));
+                continue;
+            }
+            if rows == 0 && zero_bg {
+                continue;
+            }
+            for x in 1..=g.w {
+                self.column[x] += self.column[x - 1];
+            }
+            // Output q reads input columns q - pl ..= q + kw - 1 - pl.
+            let column = &self.column;
+            let hit = |q: usize| {
+                let lo = q as isize - pl as isize;
+                let hi = lo + s.kw as isize - 1;
+                let outside = lo < 0 || hi >= g.w as isize;
+                let (a, b) = (lo.max(0) as usize, (hi + 1).min(g.w as isize) as usize);
+                (outside && !zero_bg) || (a < b && column[b] > column[a])
+            };
+            let first = self.runs.len();
+            let mut q = 0;
+            while q < g.wo {
+                if !hit(q) {
+                    q += 1;
+                    continue;
+                }
+                let xa = q;
+                while q < g.wo && hit(q) {
+                    q += 1;
+                }
+                match self.runs[first..].last_mut() {
+                    Some(last) if xa - last.1 <= RUN_GAP => last.1 = q,
+                    _ => self.runs.push((xa, q)),
+                }
+            }
+        }
+        self.starts.push(self.runs.len());
+    }
+}
+
+/// [`conv_forward_image`] computing only each row's [`Runs`] and filling the rest with `fill`,
+/// the background response: the same bits, at the cost of the runs only.
 #[allow(clippy::too_many_arguments)]
-fn conv_forward_image_spans(
+fn conv_forward_image_runs(
     isa: Isa,
     s: &Conv2dSpec,
     g: Geom,
     input: &[f32],
     kernel: &[f32],
     bias: &[f32],
-    spans: &[(usize, usize)],
-    zero: &[f32],
+    runs: &Runs,
+    fill: &[f32],
     out: &mut [f32],
     par: bool,
 ) {
     let c = s.cout;
-    let zero_row: Vec<f32> = zero.iter().copied().cycle().take(g.wo * c).collect();
+    let fill_px = |dst: &mut [f32]| dst.chunks_exact_mut(c).for_each(|px| px.copy_from_slice(fill));
     for_rows(out, g.wo * c, par, |yo, orow, taps| {
-        let (xa, xb) = spans[yo];
-        let (xa, xb) = if xa < xb { (xa, xb) } else { (g.wo, g.wo) };
-        orow[..xa * c].copy_from_slice(&zero_row[..xa * c]);
-        orow[xb * c..].copy_from_slice(&zero_row[xb * c..]);
-        if xa < xb {
-            let span = &mut orow[xa * c..xb * c];
-            conv_forward_span(isa, s, g, input, kernel, bias, yo, xa, span, taps);
+        let mut x = 0;
+        for &(xa, xb) in runs.row(yo) {
+            fill_px(&mut orow[x * c..xa * c]);
+            conv_forward_span(
+                isa,
+                s,
+                g,
+                input,
+                kernel,
+                bias,
+                yo,
+                xa,
+                &mut orow[xa * c..xb * c],
+                taps,
+            );
+            x = xb;
         }
+        fill_px(&mut orow[x * c..]);
     });
 }
 
@@ -886,39 +1018,66 @@ fn images_in_parallel(n: usize, rows: usize) -> bool {
 
 /// Forward pass over a batch: `act(bias + input ⋆ kernel)`, each image's rows in parallel, or
 /// the images in parallel ([`images_in_parallel`]: outputs of few rows, or batches of at least
-/// two images a thread). Only each row's [`output_spans`] is computed; the result is
-/// bit-identical to the dense kernel's over the whole image.
+/// two images a thread). Only the pixels whose input window holds a non-zero value are
+/// computed ([`Runs`]); the result is bit-identical to the dense kernel's over the whole image.
 pub fn conv2d(input: &Nhwc, kernel: &[f32], bias: &[f32], s: &Conv2dSpec) -> Result<Nhwc> {
+    conv2d_on_background(input, &vec![0.0; s.cin], kernel, bias, s).map(|(y, _)| y)
+}
+
+/// [`conv2d`] told the input's likely background: one value per input channel that most
+/// pixels hold (a network's input is mostly zero; after a convolution and ReLU, its response
+/// to the background). Only the output pixels whose window holds another value are computed,
+/// the others get the kernel's own response to the background ([`Runs::find`]), so the bits
+/// are the dense kernel's whatever `background` is: it only decides what is skipped. Returns
+/// the output and its background, the hint for the next layer. A non-zero background is not
+/// used where the AVX-512 8-channel kernel ([`planar`]) runs, whose order of sums differs from
+/// the one that computes the background response.
+pub fn conv2d_on_background(
+    input: &Nhwc,
+    background: &[f32],
+    kernel: &[f32],
+    bias: &[f32],
+    s: &Conv2dSpec,
+) -> Result<(Nhwc, Vec<f32>)> {
     check_params(s, kernel, bias)?;
+    if background.len() != s.cin {
+        return Err(NnError::Shape {
+            what: "conv2d background".into(),
+            expected: vec![s.cin],
+            got: vec![background.len()],
+        });
+    }
     let g = geom(s, input)?;
     let isa = Isa::detect();
-    let zero = zero_response(isa, s, kernel, bias);
     let mut out = Nhwc::zeros(input.n, g.ho, g.wo, s.cout);
     let (ilen, olen) = (g.h * g.w * s.cin, g.ho * g.wo * s.cout);
     if ilen == 0 || olen == 0 {
-        return Ok(out);
+        return Ok((out, vec![0.0; s.cout]));
     }
     if is_dense(s, g) {
         dense_forward_batch(isa, s, g, &input.data, kernel, bias, &mut out.data, input.n);
-        return Ok(out);
+        return Ok((out, vec![0.0; s.cout]));
     }
-    let one = |src: &[f32], dst: &mut [f32], spans: &mut Vec<(usize, usize)>, par: bool| {
-        output_spans(s, g, src, spans);
-        conv_forward_image_spans(isa, s, g, src, kernel, bias, spans, &zero, dst, par);
+    let zero_bg = background.iter().all(|&b| b == 0.0);
+    let skip = zero_bg || !planar::applies(isa, s, g);
+    let fill = background_response(isa, s, kernel, bias, background);
+    let one = |src: &[f32], dst: &mut [f32], runs: &mut Runs, par: bool| {
+        runs.find(s, g, src, background, skip);
+        conv_forward_image_runs(isa, s, g, src, kernel, bias, runs, &fill, dst, par);
     };
     if !images_in_parallel(input.n, g.ho) {
-        let mut spans = Vec::new();
+        let mut runs = Runs::default();
         for (src, dst) in input.data.chunks_exact(ilen).zip(out.data.chunks_exact_mut(olen)) {
-            one(src, dst, &mut spans, true);
+            one(src, dst, &mut runs, true);
         }
     } else {
         input
             .data
             .par_chunks_exact(ilen)
             .zip(out.data.par_chunks_exact_mut(olen))
-            .for_each_init(Vec::new, |spans, (src, dst)| one(src, dst, spans, false));
+            .for_each_init(Runs::default, |runs, (src, dst)| one(src, dst, runs, false));
     }
-    Ok(out)
+    Ok((out, fill))
 }
 
 /// Adds a batch's kernel gradient (taps in parallel: each tap owns its `cin × cout` block and
@@ -1183,6 +1342,96 @@ mod span_tests {
             assert_eq!(bits(&dk), bits(&dk_ref), "kernel gradient, case {ci}");
             assert_eq!(bits(&db), bits(&db_ref), "bias gradient, case {ci}");
         }
+    }
+
+    /// A non-zero background skips exactly: images holding a background vector (with a `+0`,
+    /// a `-0` and negative channels) but for boxes of other values, some at the borders, give
+    /// the dense kernel's bits, on 1 and 2 threads; so does an image of background alone, whose
+    /// interior is the returned background response. Cases: the pallet patch net's 3→40 and
+    /// 40→40 layers, the classifier's valid 10×10, a 5×5 same, the planar 8→8 (where the
+    /// background is not used) and a 1×1 → 1.
+    #[test]
+    fn a_background_changes_no_bit_of_the_forward() {
+        let isa = Isa::detect();
+        let cases = [
+            // (k, cin, cout, padding, h, w, boxes [y0, y1, x0, x1])
+            (3, 3, 40, Padding::Same, 32, 32, vec![[5, 9, 0, 32], [20, 32, 30, 32]]),
+            (3, 40, 40, Padding::Same, 32, 32, vec![[0, 2, 3, 9], [14, 15, 14, 15]]),
+            (10, 3, 25, Padding::Valid, 40, 37, vec![[12, 20, 9, 17], [0, 1, 36, 37]]),
+            (5, 6, 7, Padding::Same, 17, 19, vec![[8, 9, 0, 1], [16, 17, 10, 12]]),
+            (3, 8, 8, Padding::Same, 20, 40, vec![[3, 6, 10, 14]]),
+            (1, 4, 1, Padding::Same, 9, 11, vec![[2, 7, 3, 5]]),
+            (3, 40, 40, Padding::Same, 32, 32, vec![]),
+        ];
+        for (ci, (k, cin, cout, padding, h, w, boxes)) in cases.into_iter().enumerate() {
+            let s = Conv2dSpec { kh: k, kw: k, cin, cout, padding, relu: ci % 2 == 0 };
+            let seed = 300 + 10 * ci as u64;
+            let mut bg = rand_vec(cin, seed);
+            bg[0] = 0.0;
+            if cin > 2 {
+                bg[1] = -0.0;
+            }
+            let n = 4;
+            let mut x = Nhwc::zeros(n, h, w, cin);
+            for px in x.data.chunks_exact_mut(cin) {
+                px.copy_from_slice(&bg);
+            }
+            for (i, bx) in boxes.iter().enumerate() {
+                let other = boxed(n, h, w, cin, *bx, seed + 1 + i as u64);
+                for ((v, &o), j) in x.data.iter_mut().zip(&other.data).zip(0..) {
+                    let (y, xx) = ((j / cin / w) % h, (j / cin) % w);
+                    if (bx[0]..bx[1]).contains(&y) && (bx[2]..bx[3]).contains(&xx) {
+                        *v = o;
+                    }
+                }
+            }
+            let kernel = rand_vec(s.kernel_len(), seed + 5);
+            let bias = rand_vec(cout, seed + 6);
+            let (ho, wo) = s.out_size(h, w).unwrap();
+            let g = Geom { h, w, ho, wo };
+            let (ilen, olen) = (h * w * cin, ho * wo * cout);
+            let mut dense = vec![0.0f32; n * olen];
+            for (src, dst) in x.data.chunks_exact(ilen).zip(dense.chunks_exact_mut(olen)) {
+                conv_forward_image(isa, &s, g, src, &kernel, &bias, dst, false);
+            }
+            let run = || conv2d_on_background(&x, &bg, &kernel, &bias, &s).unwrap();
+            let pool = |t| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+            let (one, two) = (pool(1).install(run), pool(2).install(run));
+            assert_eq!(bits(&one.0.data), bits(&dense), "case {ci}: 1 thread");
+            assert_eq!(bits(&two.0.data), bits(&dense), "case {ci}: 2 threads");
+            assert_eq!(bits(&one.1), bits(&two.1), "case {ci}: background");
+            if boxes.is_empty() {
+                let (pt, pl) = s.pads();
+                let centre = &dense[((ho / 2) * wo + wo / 2) * cout..][..cout];
+                assert!(ho > 2 * pt && wo > 2 * pl);
+                assert_eq!(bits(centre), bits(&one.1), "case {ci}: the background response");
+            }
+        }
+        let s = Conv2dSpec { kh: 3, kw: 3, cin: 2, cout: 2, padding: Padding::Same, relu: false };
+        let x = Nhwc::zeros(1, 4, 4, 2);
+        let e = conv2d_on_background(&x, &[0.0; 3], &[0.0; 36], &[0.0; 2], &s).unwrap_err();
+        assert!(e.to_string().contains("background"), "{e}");
+    }
+
+    /// Runs cover what differs from the background and, for a non-zero one, the padding.
+    #[test]
+    fn runs_cover_what_differs_and_the_padding() {
+        let s = Conv2dSpec { kh: 3, kw: 3, cin: 1, cout: 1, padding: Padding::Same, relu: false };
+        let g = Geom { h: 5, w: 12, ho: 5, wo: 12 };
+        let mut x = vec![0.5f32; 60];
+        x[2 * 12 + 6] = 1.0;
+        x[2 * 12 + 10] = 1.0;
+        let mut r = Runs::default();
+        r.find(&s, g, &x, &[0.5], true);
+        assert_eq!(r.row(0), &[(0, 12)]);
+        assert_eq!(r.row(1), &[(0, 1), (5, 12)], "gap 1..5 skipped, 8..9 merged");
+        assert_eq!(r.row(4), &[(0, 12)]);
+        let zeros: Vec<f32> = x.iter().map(|&v| if v == 0.5 { 0.0 } else { v }).collect();
+        r.find(&s, g, &zeros, &[0.0], true);
+        assert_eq!(r.row(0), &[] as &[(usize, usize)]);
+        assert_eq!(r.row(2), &[(5, 12)]);
+        r.find(&s, g, &zeros, &[0.0], false);
+        assert_eq!(r.row(0), &[(0, 12)]);
     }
 
     /// The first layer's sparse kernel gradient (one input channel, 8 outputs) and the head's

@@ -36,7 +36,10 @@ pub use checkpoint::{
     CHECKPOINT_FORMAT, CheckpointMeta, LoadedCheckpoint, METADATA_KEY, load_checkpoint,
     read_checkpoint_meta, save_checkpoint,
 };
-pub use conv::{Conv2dGrads, Conv2dSpec, Padding, conv2d, conv2d_backward, conv2d_backward_into};
+pub use conv::{
+    Conv2dGrads, Conv2dSpec, Padding, conv2d, conv2d_backward, conv2d_backward_into,
+    conv2d_on_background,
+};
 pub use dataset::{
     Dataset, InMemoryDataset, SampleShape, derive_seed, epoch_order, gather_batch, split_indices,
 };

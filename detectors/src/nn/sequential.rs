@@ -6,7 +6,7 @@
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use serde::{Deserialize, Serialize};
 
-use super::conv::{Conv2dGrads, Conv2dSpec, Padding, conv2d, conv2d_backward_into};
+use super::conv::{Conv2dGrads, Conv2dSpec, Padding, conv2d_backward_into, conv2d_on_background};
 use super::error::{NnError, Result};
 use super::pool::{PoolSpec, max_pool, max_pool_backward};
 use super::{Network, Nhwc, Param, Trainable};
@@ -160,12 +160,18 @@ impl Sequential {
         &self.config
     }
 
-    fn layer(&self, op: &Op, x: &Nhwc) -> Result<Nhwc> {
+    /// Layer `op` on `x`, whose pixels mostly hold `bg` (one value per channel); returns the
+    /// output and its background. The background only decides which pixels a convolution may
+    /// skip (see [`conv2d_on_background`]): the bits do not depend on it. It starts at zero
+    /// (the scan images are zero but for the returns); a max-pool window of background pixels
+    /// is the background.
+    fn layer(&self, op: &Op, x: &Nhwc, bg: &[f32]) -> Result<(Nhwc, Vec<f32>)> {
         match *op {
             Op::Conv { spec, param } => {
-                conv2d(x, &self.params[param].value, &self.params[param + 1].value, &spec)
+                let (kernel, bias) = (&self.params[param].value, &self.params[param + 1].value);
+                conv2d_on_background(x, bg, kernel, bias, &spec)
             }
-            Op::Pool(spec) => max_pool(x, spec),
+            Op::Pool(spec) => Ok((max_pool(x, spec)?, bg.to_vec())),
         }
     }
 
@@ -184,9 +190,9 @@ impl Sequential {
     /// Inference, with shape errors reported instead of panicking.
     pub fn try_forward(&self, input: &Nhwc) -> Result<Nhwc> {
         self.check_input(input)?;
-        let mut x = input.clone();
+        let (mut x, mut bg) = (input.clone(), vec![0.0; input.c]);
         for op in &self.ops {
-            x = self.layer(op, &x)?;
+            (x, bg) = self.layer(op, &x, &bg)?;
         }
         Ok(x)
     }
@@ -197,8 +203,10 @@ impl Sequential {
         let mut acts = std::mem::take(&mut self.acts);
         acts.clear();
         acts.push(input.clone());
+        let mut bg = vec![0.0; input.c];
         for op in &self.ops {
-            let next = self.layer(op, acts.last().expect("input"))?;
+            let next;
+            (next, bg) = self.layer(op, acts.last().expect("input"), &bg)?;
             acts.push(next);
         }
         self.acts = acts;
