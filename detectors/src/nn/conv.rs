@@ -832,22 +832,77 @@ pub(crate) fn output_spans(
     }
 }
 
-/// The output at a pixel whose input window is the background `bg` (one value per input
-/// channel) everywhere, computed by the dense kernel itself on such a window, so bit-identical
-/// to what it computes there. With an all-zero `bg` this is `act(bias)`.
-fn background_response(
-    isa: Isa,
-    s: &Conv2dSpec,
-    kernel: &[f32],
-    bias: &[f32],
-    bg: &[f32],
-) -> Vec<f32> {
-    let valid = Conv2dSpec { padding: Padding::Valid, ..*s };
-    let patch: Vec<f32> = bg.iter().copied().cycle().take(s.kh * s.kw * s.cin).collect();
-    let mut out = vec![0.0f32; s.cout];
-    let g = Geom { h: s.kh, w: s.kw, ho: 1, wo: 1 };
-    conv_forward_image(isa, &valid, g, &patch, kernel, bias, &mut out, false);
-    out
+/// What the kernel computes at the output pixels whose window holds only the background `bg`
+/// (one value per input channel), by where the window meets the zero padding: the kernel's own
+/// output on a `kh × kw` image of `bg` (on one `kh × kw` window for a `valid` convolution), so
+/// bit-identical to what it computes there in any image. Each of its rows is spread to a
+/// template output row: pixel `q` of an output row takes the column of the small output that
+/// meets the padding as `q` does.
+#[derive(Debug)]
+struct Fill {
+    /// `rows × wo × cout`: template output row `r`.
+    rows: Vec<f32>,
+    /// Template rows: `kh` for a `same` convolution, else 1.
+    n_rows: usize,
+    /// The response to a window of background away from the padding.
+    interior: Vec<f32>,
+}
+
+impl Fill {
+    /// `None` when the image is smaller than the kernel (a window may then meet the padding on
+    /// both sides) and `bg` is not zero: every pixel is then computed.
+    fn new(
+        isa: Isa,
+        s: &Conv2dSpec,
+        g: Geom,
+        kernel: &[f32],
+        bias: &[f32],
+        bg: &[f32],
+    ) -> Option<Self> {
+        let c = s.cout;
+        let zero_bg = bg.iter().all(|&b| b == 0.0);
+        let same = s.padding == Padding::Same && (g.h >= s.kh && g.w >= s.kw);
+        if s.padding == Padding::Same && !same && !zero_bg {
+            return None;
+        }
+        // With a zero background the padding is background too, and every window the same.
+        let (mh, mw) = if same && !zero_bg { (s.kh, s.kw) } else { (1, 1) };
+        let small = Geom { h: s.kh, w: s.kw, ho: mh, wo: mw };
+        let patch: Vec<f32> = bg.iter().copied().cycle().take(s.kh * s.kw * s.cin).collect();
+        let mut m = vec![0.0f32; mh * mw * c];
+        let spec = if mh > 1 { *s } else { Conv2dSpec { padding: Padding::Valid, ..*s } };
+        conv_forward_image(isa, &spec, small, &patch, kernel, bias, &mut m, false);
+        let (pt, pl) = if mh > 1 { s.pads() } else { (0, 0) };
+        let col = |q: usize| {
+            if mw == 1 || q < pl {
+                q.min(mw - 1)
+            } else if q + (mw - pl) > g.wo {
+                mw - (g.wo - q)
+            } else {
+                pl
+            }
+        };
+        let mut rows = Vec::with_capacity(mh * g.wo * c);
+        for r in 0..mh {
+            for q in 0..g.wo {
+                rows.extend_from_slice(&m[(r * mw + col(q)) * c..][..c]);
+            }
+        }
+        let interior = m[(pt * mw + pl) * c..][..c].to_vec();
+        Some(Self { rows, n_rows: mh, interior })
+    }
+
+    /// The template of output row `yo` of `ho`.
+    fn row(&self, yo: usize, ho: usize, pt: usize, row_len: usize) -> &[f32] {
+        let r = if self.n_rows == 1 || yo < pt {
+            yo.min(self.n_rows - 1)
+        } else if yo + (self.n_rows - pt) > ho {
+            self.n_rows - (ho - yo)
+        } else {
+            pt
+        };
+        &self.rows[r * row_len..][..row_len]
+    }
 }
 
 /// Gaps of at most this many background pixels between two runs are computed rather than
@@ -862,7 +917,7 @@ pub(crate) struct Runs {
     starts: Vec<usize>,
     /// Whether each input pixel differs from the background.
     differs: Vec<bool>,
-    /// Per input column: whether a row of the current window differs there (prefix counts).
+    /// Per input column: how many columns before it differ in a row of the current window.
     column: Vec<u32>,
 }
 
@@ -872,13 +927,13 @@ impl Runs {
         &self.runs[self.starts[yo]..self.starts[yo + 1]]
     }
 
-    /// Finds the output pixels of one image whose receptive field holds an input pixel that
-    /// differs from the background `bg` or, when `bg` is not all zero, reaches into the zero
-    /// padding. Everywhere else the window is `bg` in every tap, so the kernel computes there
-    /// exactly [`background_response`]: skipping those pixels changes no bit. A pixel differs
-    /// when any channel's bits differ from `bg`'s, except that with an all-zero `bg` every
-    /// zero (`-0.0` too) is background: a zero product then adds nothing to an accumulator
-    /// that starts at `+0`, whatever the order. When `skip` is false every pixel is computed.
+    /// Finds the output pixels of one image whose window holds an input pixel that differs
+    /// from the background `bg`. Elsewhere the window is `bg` in every tap inside the image,
+    /// so the kernel computes there exactly the [`Fill`] for where it meets the padding:
+    /// skipping those pixels changes no bit. A pixel differs when any channel's bits differ
+    /// from `bg`'s, except that with an all-zero `bg` every zero (`-0.0` too) is background: a
+    /// zero product then adds nothing to an accumulator that starts at `+0`, whatever the
+    /// order. When `skip` is false every pixel is computed.
     pub(crate) fn find(&mut self, s: &Conv2dSpec, g: Geom, input: &[f32], bg: &[f32], skip: bool) {
         let (pt, pl) = s.pads();
         self.runs.clear();
@@ -906,30 +961,21 @@ impl Runs {
             self.differs.chunks_exact(g.w).map(|r| r.iter().any(|&d| d)).collect();
         for yo in 0..g.ho {
             self.starts.push(self.runs.len());
-            // Columns of the window's rows that differ; a row in the padding differs
-            // everywhere unless the background is zero.
-            let mut rows = 0;
-            let mut padded = false;
+            // Prefix counts of the columns where a row of the window differs.
             self.column.clear();
             self.column.resize(g.w + 1, 0);
+            let mut rows = 0;
             for dy in 0..s.kh {
-                match (yo + dy).checked_sub(pt).filter(|&y| y < g.h) {
-                    None => padded |= !zero_bg,
-                    Some(yi) if row_differs[yi] => {
-                        rows += 1;
-                        let d = &self.differs[yi * g.w..][..g.w];
-                        for (c, &v) in self.column[1..].iter_mut().zip(d) {
-                            *c |= u32::from(v);
-                        }
+                let Some(yi) = (yo + dy).checked_sub(pt).filter(|&y| y < g.h) else { continue };
+                if row_differs[yi] {
+                    rows += 1;
+                    let d = &self.differs[yi * g.w..][..g.w];
+                    for (c, &v) in self.column[1..].iter_mut().zip(d) {
+                        *c |= u32::from(v);
                     }
-                    Some(_) => {}
                 }
             }
-            if padded {
-                self.runs.push((0, g.wo));
-                continue;
-            }
-            if rows == 0 && zero_bg {
+            if rows == 0 {
                 continue;
             }
             for x in 1..=g.w {
@@ -938,11 +984,9 @@ impl Runs {
             // Output q reads input columns q - pl ..= q + kw - 1 - pl.
             let column = &self.column;
             let hit = |q: usize| {
-                let lo = q as isize - pl as isize;
-                let hi = lo + s.kw as isize - 1;
-                let outside = lo < 0 || hi >= g.w as isize;
-                let (a, b) = (lo.max(0) as usize, (hi + 1).min(g.w as isize) as usize);
-                (outside && !zero_bg) || (a < b && column[b] > column[a])
+                let lo = (q as isize - pl as isize).max(0) as usize;
+                let hi = (q + s.kw).saturating_sub(pl).min(g.w);
+                lo < hi && column[hi] > column[lo]
             };
             let first = self.runs.len();
             let mut q = 0;
@@ -965,8 +1009,8 @@ impl Runs {
     }
 }
 
-/// [`conv_forward_image`] computing only each row's [`Runs`] and filling the rest with `fill`,
-/// the background response: the same bits, at the cost of the runs only.
+/// [`conv_forward_image`] computing only each row's [`Runs`] and taking the rest from the
+/// [`Fill`]: the same bits, at the cost of the runs only.
 #[allow(clippy::too_many_arguments)]
 fn conv_forward_image_runs(
     isa: Isa,
@@ -976,31 +1020,22 @@ fn conv_forward_image_runs(
     kernel: &[f32],
     bias: &[f32],
     runs: &Runs,
-    fill: &[f32],
+    fill: &Fill,
     out: &mut [f32],
     par: bool,
 ) {
-    let c = s.cout;
-    let fill_px = |dst: &mut [f32]| dst.chunks_exact_mut(c).for_each(|px| px.copy_from_slice(fill));
-    for_rows(out, g.wo * c, par, |yo, orow, taps| {
+    let (c, row_len) = (s.cout, g.wo * s.cout);
+    let pt = s.pads().0;
+    for_rows(out, row_len, par, |yo, orow, taps| {
+        let template = fill.row(yo, g.ho, pt, row_len);
         let mut x = 0;
         for &(xa, xb) in runs.row(yo) {
-            fill_px(&mut orow[x * c..xa * c]);
-            conv_forward_span(
-                isa,
-                s,
-                g,
-                input,
-                kernel,
-                bias,
-                yo,
-                xa,
-                &mut orow[xa * c..xb * c],
-                taps,
-            );
+            orow[x * c..xa * c].copy_from_slice(&template[x * c..xa * c]);
+            let span = &mut orow[xa * c..xb * c];
+            conv_forward_span(isa, s, g, input, kernel, bias, yo, xa, span, taps);
             x = xb;
         }
-        fill_px(&mut orow[x * c..]);
+        orow[x * c..].copy_from_slice(&template[x * c..]);
     });
 }
 
@@ -1059,10 +1094,14 @@ pub fn conv2d_on_background(
         return Ok((out, vec![0.0; s.cout]));
     }
     let zero_bg = background.iter().all(|&b| b == 0.0);
-    let skip = zero_bg || !planar::applies(isa, s, g);
-    let fill = background_response(isa, s, kernel, bias, background);
+    let fill = Fill::new(isa, s, g, kernel, bias, background)
+        .filter(|_| zero_bg || !planar::applies(isa, s, g));
+    let Some(fill) = fill else {
+        conv_forward_batch(isa, s, g, &input.data, kernel, bias, &mut out.data, input.n);
+        return Ok((out, vec![0.0; s.cout]));
+    };
     let one = |src: &[f32], dst: &mut [f32], runs: &mut Runs, par: bool| {
-        runs.find(s, g, src, background, skip);
+        runs.find(s, g, src, background, true);
         conv_forward_image_runs(isa, s, g, src, kernel, bias, runs, &fill, dst, par);
     };
     if !images_in_parallel(input.n, g.ho) {
@@ -1077,7 +1116,33 @@ pub fn conv2d_on_background(
             .zip(out.data.par_chunks_exact_mut(olen))
             .for_each_init(Runs::default, |runs, (src, dst)| one(src, dst, runs, false));
     }
-    Ok((out, fill))
+    Ok((out, fill.interior))
+}
+
+/// The dense forward over a batch, every pixel computed (images or rows in parallel as in
+/// [`conv2d_on_background`]).
+#[allow(clippy::too_many_arguments)]
+fn conv_forward_batch(
+    isa: Isa,
+    s: &Conv2dSpec,
+    g: Geom,
+    input: &[f32],
+    kernel: &[f32],
+    bias: &[f32],
+    out: &mut [f32],
+    n: usize,
+) {
+    let (ilen, olen) = (g.h * g.w * s.cin, g.ho * g.wo * s.cout);
+    if !images_in_parallel(n, g.ho) {
+        for (src, dst) in input.chunks_exact(ilen).zip(out.chunks_exact_mut(olen)) {
+            conv_forward_image(isa, s, g, src, kernel, bias, dst, true);
+        }
+    } else {
+        input
+            .par_chunks_exact(ilen)
+            .zip(out.par_chunks_exact_mut(olen))
+            .for_each(|(src, dst)| conv_forward_image(isa, s, g, src, kernel, bias, dst, false));
+    }
 }
 
 /// Adds a batch's kernel gradient (taps in parallel: each tap owns its `cin × cout` block and
@@ -1346,8 +1411,8 @@ mod span_tests {
 
     /// A non-zero background skips exactly: images holding a background vector (with a `+0`,
     /// a `-0` and negative channels) but for boxes of other values, some at the borders, give
-    /// the dense kernel's bits, on 1 and 2 threads; so does an image of background alone, whose
-    /// interior is the returned background response. Cases: the pallet patch net's 3→40 and
+    /// the dense kernel's bits, on 1 and 2 threads, borders taken from the [`Fill`] included;
+    /// so does an image of background alone, whose interior is the returned background. Cases: the pallet patch net's 3→40 and
     /// 40→40 layers, the classifier's valid 10×10, a 5×5 same, the planar 8→8 (where the
     /// background is not used) and a 1×1 → 1.
     #[test]
@@ -1413,24 +1478,30 @@ mod span_tests {
         assert!(e.to_string().contains("background"), "{e}");
     }
 
-    /// Runs cover what differs from the background and, for a non-zero one, the padding.
+    /// Runs cover the output pixels whose window holds a pixel that differs from the
+    /// background, and merge across gaps of at most [`RUN_GAP`].
     #[test]
-    fn runs_cover_what_differs_and_the_padding() {
+    fn runs_cover_what_differs() {
         let s = Conv2dSpec { kh: 3, kw: 3, cin: 1, cout: 1, padding: Padding::Same, relu: false };
         let g = Geom { h: 5, w: 12, ho: 5, wo: 12 };
         let mut x = vec![0.5f32; 60];
         x[2 * 12 + 6] = 1.0;
         x[2 * 12 + 10] = 1.0;
+        x[3 * 12 + 2] = 1.0;
+        x[3 * 12 + 9] = 1.0;
+        let none: &[(usize, usize)] = &[];
         let mut r = Runs::default();
         r.find(&s, g, &x, &[0.5], true);
-        assert_eq!(r.row(0), &[(0, 12)]);
-        assert_eq!(r.row(1), &[(0, 1), (5, 12)], "gap 1..5 skipped, 8..9 merged");
-        assert_eq!(r.row(4), &[(0, 12)]);
-        let zeros: Vec<f32> = x.iter().map(|&v| if v == 0.5 { 0.0 } else { v }).collect();
+        assert_eq!(r.row(0), none);
+        assert_eq!(r.row(1), &[(5, 12)], "5..8 and 9..12 merged across one pixel");
+        assert_eq!(r.row(4), &[(1, 4), (8, 11)], "a gap of four pixels kept");
+        assert_eq!(r.row(2), &[(1, 12)]);
+        let zeros: Vec<f32> = x.iter().map(|&v| if v == 0.5 { -0.0 } else { v }).collect();
         r.find(&s, g, &zeros, &[0.0], true);
-        assert_eq!(r.row(0), &[] as &[(usize, usize)]);
-        assert_eq!(r.row(2), &[(5, 12)]);
-        r.find(&s, g, &zeros, &[0.0], false);
+        assert_eq!(r.row(1), &[(5, 12)], "-0 is background when the background is zero");
+        r.find(&s, g, &zeros, &[0.5], true);
+        assert_eq!(r.row(0), &[(0, 12)]);
+        r.find(&s, g, &x, &[0.5], false);
         assert_eq!(r.row(0), &[(0, 12)]);
     }
 
