@@ -63,7 +63,7 @@ pub fn crop_batch(image: &ScanImage, boxes: &[PxBox], patch: usize) -> Nhwc {
 /// image's size), written to `dst`.
 pub fn classifier_input(image: &ScanImage, b: &PxBox, canvas: usize, dst: &mut [f32]) {
     let full = PxBox::new(0.0, 0.0, image.size as f64, image.size as f64);
-    image.masked_to(b).crop_into(&full, canvas, 3, dst);
+    image.crop_masked_into(b, &full, canvas, 3, dst);
 }
 
 /// The box classifier (thesis Table 5.4), the second stage: it keeps a detected box when it

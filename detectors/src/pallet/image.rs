@@ -166,30 +166,65 @@ impl ScanImage {
     /// covers, so thin returns survive downscaling), into `dst` (`out² × channels`, the value
     /// repeated in every channel).
     pub fn crop_into(&self, b: &PxBox, out: usize, channels: usize, dst: &mut [f32]) {
+        self.crop_cells_into(b, (0, 0, self.size, self.size), out, channels, dst);
+    }
+
+    /// `self.masked_to(mask).crop_into(b, out, channels, dst)` without the masked copy, and
+    /// computing only the output pixels that cover a cell of `mask` (the others are zero).
+    pub fn crop_masked_into(
+        &self,
+        mask: &PxBox,
+        b: &PxBox,
+        out: usize,
+        channels: usize,
+        dst: &mut [f32],
+    ) {
+        self.crop_cells_into(b, mask.clamped_cells(self.size), out, channels, dst);
+    }
+
+    /// [`ScanImage::crop_into`] reading only the cells `c0..c1 × r0..r1` of `keep` (the rest
+    /// counts as empty). Each output pixel's cell range depends only on its row or its column,
+    /// so both are computed once per row and per column.
+    fn crop_cells_into(
+        &self,
+        b: &PxBox,
+        keep: (usize, usize, usize, usize),
+        out: usize,
+        channels: usize,
+        dst: &mut [f32],
+    ) {
         debug_assert_eq!(dst.len(), out * out * channels);
+        dst.fill(0.0);
+        let (c0, r0, c1, r1) = keep;
+        // Cells `lo..hi` (clamped to `keep`) covered by output pixel `o` along one axis.
+        let ranges = |start: f64, len: f64, k0: usize, k1: usize| -> Vec<(usize, usize)> {
+            (0..out)
+                .map(|o| {
+                    let a = start + len * o as f64 / out as f64;
+                    let z = start + len * (o + 1) as f64 / out as f64;
+                    let (lo, hi) = (a.floor() as i64, (z.ceil() as i64).max(a.floor() as i64 + 1));
+                    let lo = lo.clamp(k0 as i64, k1 as i64) as usize;
+                    (lo, (hi.clamp(k0 as i64, k1 as i64) as usize).max(lo))
+                })
+                .collect()
+        };
         let (w, h) = (b.width().max(1e-9), b.height().max(1e-9));
-        let s = self.size as i64;
-        for oy in 0..out {
-            let ry0 = b.y0 + h * oy as f64 / out as f64;
-            let ry1 = b.y0 + h * (oy + 1) as f64 / out as f64;
-            for ox in 0..out {
-                let rx0 = b.x0 + w * ox as f64 / out as f64;
-                let rx1 = b.x0 + w * (ox + 1) as f64 / out as f64;
-                let mut v = 0u8;
-                let (ya, yb) =
-                    (ry0.floor() as i64, (ry1.ceil() as i64).max(ry0.floor() as i64 + 1));
-                let (xa, xb) =
-                    (rx0.floor() as i64, (rx1.ceil() as i64).max(rx0.floor() as i64 + 1));
-                'cells: for y in ya.max(0)..yb.min(s) {
-                    for x in xa.max(0)..xb.min(s) {
-                        if self.cells[(y * s + x) as usize] > 0 {
-                            v = 1;
-                            break 'cells;
-                        }
-                    }
+        let rows = ranges(b.y0, h, r0.min(self.size), r1.min(self.size));
+        let cols = ranges(b.x0, w, c0.min(self.size), c1.min(self.size));
+        let s = self.size;
+        for (oy, &(ya, yb)) in rows.iter().enumerate() {
+            if ya == yb {
+                continue;
+            }
+            for (ox, &(xa, xb)) in cols.iter().enumerate() {
+                if xa == xb {
+                    continue;
                 }
-                let px = &mut dst[(oy * out + ox) * channels..][..channels];
-                px.fill(f32::from(v));
+                let hit =
+                    (ya..yb).any(|y| self.cells[y * s + xa..y * s + xb].iter().any(|&c| c > 0));
+                if hit {
+                    dst[(oy * out + ox) * channels..][..channels].fill(1.0);
+                }
             }
         }
     }
@@ -209,5 +244,77 @@ pub fn rotate_px(size: usize, col: usize, row: usize, quarter_turns: i32) -> (us
         1 => (row, last - col),
         2 => (last - col, last - row),
         _ => (last - row, col),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::rngs::StdRng;
+    use rand::{RngExt, SeedableRng};
+
+    /// The resampling as first written: per output pixel, its cell range and a scan of it.
+    fn crop_reference(img: &ScanImage, b: &PxBox, out: usize, channels: usize) -> Vec<f32> {
+        let mut dst = vec![0.0; out * out * channels];
+        let (w, h) = (b.width().max(1e-9), b.height().max(1e-9));
+        let s = img.size as i64;
+        for oy in 0..out {
+            let ry0 = b.y0 + h * oy as f64 / out as f64;
+            let ry1 = b.y0 + h * (oy + 1) as f64 / out as f64;
+            for ox in 0..out {
+                let rx0 = b.x0 + w * ox as f64 / out as f64;
+                let rx1 = b.x0 + w * (ox + 1) as f64 / out as f64;
+                let (ya, yb) =
+                    (ry0.floor() as i64, (ry1.ceil() as i64).max(ry0.floor() as i64 + 1));
+                let (xa, xb) =
+                    (rx0.floor() as i64, (rx1.ceil() as i64).max(rx0.floor() as i64 + 1));
+                let mut v = 0.0;
+                for y in ya.max(0)..yb.min(s) {
+                    for x in xa.max(0)..xb.min(s) {
+                        if img.cells[(y * s + x) as usize] > 0 {
+                            v = 1.0;
+                        }
+                    }
+                }
+                dst[(oy * out + ox) * channels..][..channels].fill(v);
+            }
+        }
+        dst
+    }
+
+    /// Crops and masked crops match the per-pixel reference exactly, for boxes inside, across
+    /// and outside the image, smaller and larger than the output, at fractional corners.
+    #[test]
+    fn crops_match_the_per_pixel_reference() {
+        let mut rng = StdRng::seed_from_u64(17);
+        let size = 60;
+        let mut img = ScanImage::blank(size);
+        for _ in 0..300 {
+            let (c, r) = (rng.random_range(0..size as i64), rng.random_range(0..size as i64));
+            img.set(c, r);
+        }
+        let mut corner = || rng.random_range(-15.0..75.0f64);
+        for case in 0..200 {
+            let (x0, y0) = (corner(), corner());
+            let b = if case % 4 == 0 {
+                // The classifier's crop: the whole image.
+                PxBox::new(0.0, 0.0, size as f64, size as f64)
+            } else if case % 10 == 1 {
+                // Zero width and height: every output pixel reads the corner's cell.
+                let (x, y) = (x0.abs() % 50.0 + 5.5, y0.abs() % 50.0 + 5.0);
+                PxBox::new(x, y, x, y)
+            } else {
+                PxBox::new(x0, y0, x0 + corner().abs() / 2.0 + 0.3, y0 + corner().abs() / 3.0 + 0.3)
+            };
+            let mask = PxBox::new(corner(), corner(), corner() + 20.0, corner() + 20.0);
+            let out = [8, 32, 125][case % 3];
+            let channels = 1 + case % 3;
+            let mut dst = vec![f32::NAN; out * out * channels];
+            img.crop_into(&b, out, channels, &mut dst);
+            assert_eq!(dst, crop_reference(&img, &b, out, channels), "case {case}: crop");
+            img.crop_masked_into(&mask, &b, out, channels, &mut dst);
+            let masked = crop_reference(&img.masked_to(&mask), &b, out, channels);
+            assert_eq!(dst, masked, "case {case}: masked crop");
+        }
     }
 }
