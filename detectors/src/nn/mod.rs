@@ -53,7 +53,7 @@ pub use loss::{DiceReduction, Loss, bce_with_logits, dice_loss, softmax_cross_en
 pub use metrics::PixelCounts;
 pub use optim::{KERAS_EPSILON, Optimizer, OptimizerConfig};
 pub use param::{Network, Param, Trainable};
-pub use pool::{PoolSpec, max_pool, max_pool_backward};
+pub use pool::{PoolSpec, max_pool, max_pool_backward, max_pool_on_background};
 pub use sequential::{LayerSpec, Sequential, SequentialConfig};
 pub use tensor::Nhwc;
 pub use train_config::{EarlyStop, EarlyStopState, EpochMetrics, TrainConfig};

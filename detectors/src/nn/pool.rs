@@ -188,6 +188,76 @@ pub fn max_pool(input: &Nhwc, s: PoolSpec) -> Result<Nhwc> {
     Ok(out)
 }
 
+/// [`max_pool`] told the input's likely background, one value per channel (see
+/// [`crate::nn::conv2d_on_background`]): a window whose pixels all have the background's bits
+/// gets what the select loop makes of it, the background itself (of equal values it keeps the
+/// first), or `-inf` for a NaN channel (a NaN never replaces the initial `-inf`); only the
+/// other windows are pooled. Bit-identical to [`max_pool`] whatever `background` is. Returns
+/// the output and its background.
+pub fn max_pool_on_background(
+    input: &Nhwc,
+    background: &[f32],
+    s: PoolSpec,
+) -> Result<(Nhwc, Vec<f32>)> {
+    if background.len() != input.c {
+        return Err(NnError::Shape {
+            what: "max pool background".into(),
+            expected: vec![input.c],
+            got: vec![background.len()],
+        });
+    }
+    let (ho, wo) = out_dims(s, input)?;
+    let mut out = Nhwc::zeros(input.n, ho, wo, input.c);
+    let (h, w, c) = (input.h, input.w, input.c);
+    let (il, ol) = (h * w * c, ho * wo * c);
+    let fill: Vec<f32> =
+        background.iter().map(|&v| if v.is_nan() { f32::NEG_INFINITY } else { v }).collect();
+    if il == 0 || ol == 0 {
+        return Ok((out, fill));
+    }
+    let isa = Isa::detect();
+    let bg_bits: Vec<u32> = background.iter().map(|v| v.to_bits()).collect();
+    input.data.par_chunks_exact(il).zip(out.data.par_chunks_exact_mut(ol)).for_each_init(
+        Vec::new,
+        |sum: &mut Vec<u32>, (x, y)| {
+            // Integral image of the pixels that differ from the background.
+            sum.clear();
+            sum.resize((h + 1) * (w + 1), 0);
+            for (r, row) in x.chunks_exact(w * c).enumerate() {
+                let mut run = 0;
+                for (col, px) in row.chunks_exact(c).enumerate() {
+                    run += u32::from(px.iter().zip(&bg_bits).any(|(v, &b)| v.to_bits() != b));
+                    sum[(r + 1) * (w + 1) + col + 1] = sum[r * (w + 1) + col + 1] + run;
+                }
+            }
+            let differs = |yo: usize, xo: usize| {
+                let (y0, x0) = (yo * s.stride, xo * s.stride);
+                let (y1, x1) = (y0 + s.k, x0 + s.k);
+                let at = |y: usize, x: usize| sum[y * (w + 1) + x];
+                at(y1, x1) + at(y0, x0) > at(y0, x1) + at(y1, x0)
+            };
+            for (yo, orow) in y.chunks_exact_mut(wo * c).enumerate() {
+                let mut xo = 0;
+                while xo < wo {
+                    if !differs(yo, xo) {
+                        orow[xo * c..][..c].copy_from_slice(&fill);
+                        xo += 1;
+                        continue;
+                    }
+                    let xa = xo;
+                    while xo < wo && differs(yo, xo) {
+                        xo += 1;
+                    }
+                    let from = (yo * s.stride * w + xa * s.stride) * c;
+                    let dst = &mut orow[xa * c..xo * c];
+                    pool_image(isa, s, w, c, 1, xo - xa, &x[from..], dst);
+                }
+            }
+        },
+    );
+    Ok((out, fill))
+}
+
 /// Gradient of [`max_pool`] with respect to its input.
 pub fn max_pool_backward(
     input: &Nhwc,
@@ -239,6 +309,67 @@ mod tests {
             }
         }
         out
+    }
+
+    /// Pooling told a background gives [`max_pool`]'s bits: images of a background (with NaN,
+    /// `-0`, `+0`, infinite and repeated channels) but for boxes of other values (specials
+    /// among them), at the borders too, for the pallet nets' 3/1 and 5/2 and the U-Net's 2/2,
+    /// on 1 and 2 threads; a NaN background channel pools to `-inf`.
+    #[test]
+    fn a_background_changes_no_bit_of_the_pooling() {
+        let specials = [f32::NAN, -0.0, 0.0, f32::INFINITY, f32::NEG_INFINITY, 2.5];
+        for (k, stride, c, h, w) in [(3, 1, 40, 30, 30), (5, 2, 25, 27, 31), (2, 2, 8, 16, 18)] {
+            let s = PoolSpec { k, stride };
+            let bg: Vec<f32> = (0..c)
+                .map(|i| match i % 7 {
+                    0 => f32::NAN,
+                    1 => -0.0,
+                    2 => 0.0,
+                    3 => f32::NEG_INFINITY,
+                    4 => 1.25,
+                    _ => i as f32 * -0.5,
+                })
+                .collect();
+            let n = 3;
+            let mut x = Nhwc::zeros(n, h, w, c);
+            for px in x.data.chunks_exact_mut(c) {
+                px.copy_from_slice(&bg);
+            }
+            let boxes = [[0, 2, 0, 3], [h / 2, h / 2 + 1, w / 2, w / 2 + 4], [h - 1, h, w - 2, w]];
+            for (i, v) in x.data.iter_mut().enumerate() {
+                let (img, y, xx) = (i / (h * w * c), (i / (w * c)) % h, (i / c) % w);
+                let inside = boxes
+                    .iter()
+                    .skip(img % 2)
+                    .any(|b| (b[0]..b[1]).contains(&y) && (b[2]..b[3]).contains(&xx));
+                if inside {
+                    let r = (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
+                    *v = if r.is_multiple_of(3) {
+                        specials[(r / 3) as usize % 6]
+                    } else {
+                        r as f32 * 1e-6
+                    };
+                }
+            }
+            let dense = max_pool(&x, s).unwrap();
+            let run = || max_pool_on_background(&x, &bg, s).unwrap();
+            let pool = |t| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            for t in [1, 2] {
+                let (y, fill) = pool(t).install(run);
+                assert_eq!(
+                    bits(&y.data),
+                    bits(&dense.data),
+                    "{k}/{stride}, {c} channels, {t} threads"
+                );
+                for (f, b) in fill.iter().zip(&bg) {
+                    let want = if b.is_nan() { f32::NEG_INFINITY } else { *b };
+                    assert_eq!(f.to_bits(), want.to_bits());
+                }
+            }
+        }
+        let x = Nhwc::zeros(1, 4, 4, 2);
+        assert!(max_pool_on_background(&x, &[0.0], PoolSpec { k: 2, stride: 2 }).is_err());
     }
 
     #[test]

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::conv::{Conv2dGrads, Conv2dSpec, Padding, conv2d_backward_into, conv2d_on_background};
 use super::error::{NnError, Result};
-use super::pool::{PoolSpec, max_pool, max_pool_backward};
+use super::pool::{PoolSpec, max_pool_backward, max_pool_on_background};
 use super::{Network, Nhwc, Param, Trainable};
 
 /// One layer of a [`Sequential`] network.
@@ -164,14 +164,14 @@ impl Sequential {
     /// output and its background. The background only decides which pixels a convolution may
     /// skip (see [`conv2d_on_background`]): the bits do not depend on it. It starts at zero
     /// (the scan images are zero but for the returns); a max-pool window of background pixels
-    /// is the background.
+    /// is the background (`-inf` for a NaN).
     fn layer(&self, op: &Op, x: &Nhwc, bg: &[f32]) -> Result<(Nhwc, Vec<f32>)> {
         match *op {
             Op::Conv { spec, param } => {
                 let (kernel, bias) = (&self.params[param].value, &self.params[param + 1].value);
                 conv2d_on_background(x, bg, kernel, bias, &spec)
             }
-            Op::Pool(spec) => Ok((max_pool(x, spec)?, bg.to_vec())),
+            Op::Pool(spec) => max_pool_on_background(x, bg, spec),
         }
     }
 
