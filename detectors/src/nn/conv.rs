@@ -950,11 +950,12 @@ impl Runs {
             return;
         }
         self.differs.clear();
+        // Folds, not `any`: background pixels are read whole anyway, and a fold vectorises.
         self.differs.extend(input.chunks_exact(s.cin).map(|px| {
             if zero_bg {
-                px.iter().any(|&v| v != 0.0)
+                px.iter().fold(false, |d, &v| d | (v != 0.0))
             } else {
-                px.iter().zip(bg).any(|(v, b)| v.to_bits() != b.to_bits())
+                px.iter().zip(bg).fold(false, |d, (v, b)| d | (v.to_bits() != b.to_bits()))
             }
         }));
         let row_differs: Vec<bool> =

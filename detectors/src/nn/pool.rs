@@ -226,7 +226,9 @@ pub fn max_pool_on_background(
             for (r, row) in x.chunks_exact(w * c).enumerate() {
                 let mut run = 0;
                 for (col, px) in row.chunks_exact(c).enumerate() {
-                    run += u32::from(px.iter().zip(&bg_bits).any(|(v, &b)| v.to_bits() != b));
+                    let d =
+                        px.iter().zip(&bg_bits).fold(false, |d, (v, &b)| d | (v.to_bits() != b));
+                    run += u32::from(d);
                     sum[(r + 1) * (w + 1) + col + 1] = sum[r * (w + 1) + col + 1] + run;
                 }
             }
