@@ -1075,6 +1075,20 @@ pub fn conv2d_on_background(
     bias: &[f32],
     s: &Conv2dSpec,
 ) -> Result<(Nhwc, Vec<f32>)> {
+    let mut out = Nhwc::default();
+    let bg = conv2d_on_background_into(input, background, kernel, bias, s, &mut out)?;
+    Ok((out, bg))
+}
+
+/// [`conv2d_on_background`] into `out`, whose buffer is reused (every value is overwritten).
+pub(crate) fn conv2d_on_background_into(
+    input: &Nhwc,
+    background: &[f32],
+    kernel: &[f32],
+    bias: &[f32],
+    s: &Conv2dSpec,
+    out: &mut Nhwc,
+) -> Result<Vec<f32>> {
     check_params(s, kernel, bias)?;
     if background.len() != s.cin {
         return Err(NnError::Shape {
@@ -1085,21 +1099,22 @@ pub fn conv2d_on_background(
     }
     let g = geom(s, input)?;
     let isa = Isa::detect();
-    let mut out = Nhwc::zeros(input.n, g.ho, g.wo, s.cout);
+    out.reshape_for_overwrite(input.n, g.ho, g.wo, s.cout);
     let (ilen, olen) = (g.h * g.w * s.cin, g.ho * g.wo * s.cout);
     if ilen == 0 || olen == 0 {
-        return Ok((out, vec![0.0; s.cout]));
+        out.data.fill(0.0);
+        return Ok(vec![0.0; s.cout]);
     }
     if is_dense(s, g) {
         dense_forward_batch(isa, s, g, &input.data, kernel, bias, &mut out.data, input.n);
-        return Ok((out, vec![0.0; s.cout]));
+        return Ok(vec![0.0; s.cout]);
     }
     let zero_bg = background.iter().all(|&b| b == 0.0);
     let fill = Fill::new(isa, s, g, kernel, bias, background)
         .filter(|_| zero_bg || !planar::applies(isa, s, g));
     let Some(fill) = fill else {
         conv_forward_batch(isa, s, g, &input.data, kernel, bias, &mut out.data, input.n);
-        return Ok((out, vec![0.0; s.cout]));
+        return Ok(vec![0.0; s.cout]);
     };
     let one = |src: &[f32], dst: &mut [f32], runs: &mut Runs, par: bool| {
         runs.find(s, g, src, background, true);
@@ -1117,7 +1132,7 @@ pub fn conv2d_on_background(
             .zip(out.data.par_chunks_exact_mut(olen))
             .for_each_init(Runs::default, |runs, (src, dst)| one(src, dst, runs, false));
     }
-    Ok((out, fill.interior))
+    Ok(fill.interior)
 }
 
 /// The dense forward over a batch, every pixel computed (images or rows in parallel as in

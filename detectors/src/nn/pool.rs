@@ -199,6 +199,18 @@ pub fn max_pool_on_background(
     background: &[f32],
     s: PoolSpec,
 ) -> Result<(Nhwc, Vec<f32>)> {
+    let mut out = Nhwc::default();
+    let bg = max_pool_on_background_into(input, background, s, &mut out)?;
+    Ok((out, bg))
+}
+
+/// [`max_pool_on_background`] into `out`, whose buffer is reused (every value is overwritten).
+pub(crate) fn max_pool_on_background_into(
+    input: &Nhwc,
+    background: &[f32],
+    s: PoolSpec,
+    out: &mut Nhwc,
+) -> Result<Vec<f32>> {
     if background.len() != input.c {
         return Err(NnError::Shape {
             what: "max pool background".into(),
@@ -207,13 +219,14 @@ pub fn max_pool_on_background(
         });
     }
     let (ho, wo) = out_dims(s, input)?;
-    let mut out = Nhwc::zeros(input.n, ho, wo, input.c);
+    out.reshape_for_overwrite(input.n, ho, wo, input.c);
     let (h, w, c) = (input.h, input.w, input.c);
     let (il, ol) = (h * w * c, ho * wo * c);
     let fill: Vec<f32> =
         background.iter().map(|&v| if v.is_nan() { f32::NEG_INFINITY } else { v }).collect();
     if il == 0 || ol == 0 {
-        return Ok((out, fill));
+        out.data.fill(0.0);
+        return Ok(fill);
     }
     let isa = Isa::detect();
     let bg_bits: Vec<u32> = background.iter().map(|v| v.to_bits()).collect();
@@ -257,7 +270,7 @@ pub fn max_pool_on_background(
             }
         },
     );
-    Ok((out, fill))
+    Ok(fill)
 }
 
 /// Gradient of [`max_pool`] with respect to its input.

@@ -6,10 +6,21 @@
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use serde::{Deserialize, Serialize};
 
-use super::conv::{Conv2dGrads, Conv2dSpec, Padding, conv2d_backward_into, conv2d_on_background};
+use std::cell::RefCell;
+
+use super::conv::{
+    Conv2dGrads, Conv2dSpec, Padding, conv2d_backward_into, conv2d_on_background_into,
+};
 use super::error::{NnError, Result};
-use super::pool::{PoolSpec, max_pool_backward, max_pool_on_background};
+use super::pool::{PoolSpec, max_pool_backward, max_pool_on_background_into};
 use super::{Network, Nhwc, Param, Trainable};
+
+thread_local! {
+    /// Activation buffers of this thread's finished [`Sequential::try_forward`] calls, reused by
+    /// the next: a fresh buffer of megabytes comes as fresh pages, each faulted in on first
+    /// write (the patch network's 19 proposals make three 3 MB activations a frame).
+    static SCRATCH: RefCell<Vec<Nhwc>> = const { RefCell::new(Vec::new()) };
+}
 
 /// One layer of a [`Sequential`] network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -160,18 +171,18 @@ impl Sequential {
         &self.config
     }
 
-    /// Layer `op` on `x`, whose pixels mostly hold `bg` (one value per channel); returns the
-    /// output and its background. The background only decides which pixels a convolution may
-    /// skip (see [`conv2d_on_background`]): the bits do not depend on it. It starts at zero
-    /// (the scan images are zero but for the returns); a max-pool window of background pixels
-    /// is the background (`-inf` for a NaN).
-    fn layer(&self, op: &Op, x: &Nhwc, bg: &[f32]) -> Result<(Nhwc, Vec<f32>)> {
+    /// Layer `op` on `x`, whose pixels mostly hold `bg` (one value per channel), into `out`
+    /// (its buffer reused); returns the output's background. The background only decides
+    /// which pixels a convolution or pooling may skip (see
+    /// [`conv2d_on_background`](super::conv2d_on_background)): the bits
+    /// do not depend on it. It starts at zero (the scan images are zero but for the returns).
+    fn layer_into(&self, op: &Op, x: &Nhwc, bg: &[f32], out: &mut Nhwc) -> Result<Vec<f32>> {
         match *op {
             Op::Conv { spec, param } => {
                 let (kernel, bias) = (&self.params[param].value, &self.params[param + 1].value);
-                conv2d_on_background(x, bg, kernel, bias, &spec)
+                conv2d_on_background_into(x, bg, kernel, bias, &spec, out)
             }
-            Op::Pool(spec) => max_pool_on_background(x, bg, spec),
+            Op::Pool(spec) => max_pool_on_background_into(x, bg, spec, out),
         }
     }
 
@@ -187,14 +198,33 @@ impl Sequential {
         Ok(())
     }
 
-    /// Inference, with shape errors reported instead of panicking.
+    /// Inference, with shape errors reported instead of panicking. The activations live in
+    /// buffers kept per thread between calls ([`SCRATCH`]).
     pub fn try_forward(&self, input: &Nhwc) -> Result<Nhwc> {
         self.check_input(input)?;
-        let (mut x, mut bg) = (input.clone(), vec![0.0; input.c]);
-        for op in &self.ops {
-            (x, bg) = self.layer(op, &x, &bg)?;
+        let mut spare = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
+        let mut bg = vec![0.0; input.c];
+        let mut last: Option<Nhwc> = None;
+        let mut result = Ok(());
+        for (i, op) in self.ops.iter().enumerate() {
+            // The output leaves with the caller: a fresh buffer, sized to it.
+            let last_layer = i + 1 == self.ops.len();
+            let mut out =
+                if last_layer { Nhwc::default() } else { spare.pop().unwrap_or_default() };
+            match self.layer_into(op, last.as_ref().unwrap_or(input), &bg, &mut out) {
+                Ok(next) => bg = next,
+                Err(e) => {
+                    result = Err(e);
+                    spare.push(out);
+                    break;
+                }
+            }
+            spare.extend(last.replace(out));
         }
-        Ok(x)
+        let output = result.map(|()| last.take().expect("a network has layers"));
+        spare.extend(last);
+        SCRATCH.with(|s| *s.borrow_mut() = spare);
+        output
     }
 
     /// Forward pass keeping activations for [`Sequential::try_backward`].
@@ -205,8 +235,8 @@ impl Sequential {
         acts.push(input.clone());
         let mut bg = vec![0.0; input.c];
         for op in &self.ops {
-            let next;
-            (next, bg) = self.layer(op, acts.last().expect("input"), &bg)?;
+            let mut next = Nhwc::default();
+            bg = self.layer_into(op, acts.last().expect("input"), &bg, &mut next)?;
             acts.push(next);
         }
         self.acts = acts;
@@ -296,6 +326,53 @@ mod tests {
         let mut rng = StdRng::seed_from_u64(seed);
         let data = (0..2 * 6 * 6 * 2).map(|_| rng.random_range(-1.0f32..1.0)).collect();
         Nhwc::from_vec(2, 6, 6, 2, data)
+    }
+
+    /// Inference reuses this thread's activation buffers: with the buffers left full of NaN,
+    /// passes of different networks and batch sizes in turn (a bigger then a smaller batch)
+    /// give the bits of the training forward, which allocates afresh, so every value is
+    /// overwritten; an error in between loses nothing. The patch-like input is zero but for a
+    /// box, so the background fills are used.
+    #[test]
+    fn reused_buffers_change_no_bit() {
+        let mut a = Sequential::new(tiny(), 1).unwrap();
+        let mut b = Sequential::new(patch_like(), 2).unwrap();
+        for p in a.params_mut().iter_mut().chain(b.params_mut()) {
+            p.value.iter_mut().enumerate().for_each(|(i, v)| *v += 0.01 * (i % 7) as f32 - 0.02);
+        }
+        let bits = |t: &Nhwc| t.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        let big = input(3);
+        let small = Nhwc::from_vec(1, 6, 6, 2, input(4).data[..72].to_vec());
+        let mut pb = Nhwc::zeros(2, 8, 8, 3);
+        for (i, v) in pb.data.iter_mut().enumerate() {
+            let (y, x) = ((i / 24) % 8, (i / 3) % 8);
+            if (2..5).contains(&y) && (3..6).contains(&x) {
+                *v = ((i * 37) % 11) as f32 * 0.1;
+            }
+        }
+        let want = [bits(a.clone().forward_train(&big)), bits(a.clone().forward_train(&small))];
+        let want_b = bits(b.clone().forward_train(&pb));
+        let garbage = || Nhwc::from_vec(1, 1, 1, 4096, vec![f32::NAN; 4096]);
+        SCRATCH.with(|s| *s.borrow_mut() = (0..6).map(|_| garbage()).collect());
+        for round in 0..3 {
+            assert_eq!(bits(&b.try_forward(&pb).unwrap()), want_b, "round {round}");
+            assert_eq!(bits(&a.try_forward(&big).unwrap()), want[0], "round {round}");
+            assert!(a.try_forward(&pb).is_err());
+            assert_eq!(bits(&a.try_forward(&small).unwrap()), want[1], "round {round}");
+        }
+    }
+
+    fn patch_like() -> SequentialConfig {
+        SequentialConfig {
+            input: [8, 8, 3],
+            layers: vec![
+                LayerSpec::Conv { k: 3, units: 5, pad: true, relu: true },
+                LayerSpec::Conv { k: 3, units: 5, pad: true, relu: true },
+                LayerSpec::MaxPool { k: 3, stride: 1 },
+                LayerSpec::Dense { units: 3, relu: true },
+                LayerSpec::Dense { units: 2, relu: false },
+            ],
+        }
     }
 
     #[test]

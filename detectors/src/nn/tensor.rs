@@ -21,6 +21,12 @@ impl Nhwc {
     pub fn zeros(n: usize, h: usize, w: usize, c: usize) -> Self {
         Self { n, h, w, c, data: vec![0.0; n * h * w * c] }
     }
+    /// Gives `self` the shape `[n, h, w, c]`, keeping its buffer: values already there stay
+    /// (new ones are zero), for a caller that overwrites every element.
+    pub(crate) fn reshape_for_overwrite(&mut self, n: usize, h: usize, w: usize, c: usize) {
+        (self.n, self.h, self.w, self.c) = (n, h, w, c);
+        self.data.resize(n * h * w * c, 0.0);
+    }
     /// Wraps existing data; panics if the length disagrees with the shape.
     pub fn from_vec(n: usize, h: usize, w: usize, c: usize, data: Vec<f32>) -> Self {
         assert_eq!(data.len(), n * h * w * c, "Nhwc::from_vec: length does not match shape");
