@@ -10,8 +10,8 @@
 //!   outside the detected box, which the fast path exploits exactly (`nn::conv2d` computes only
 //!   the output rows' spans that see a non-zero input; bit-identical to the dense kernel).
 //!
-//! Biases are seeded non-zero, as a trained net's are ([`with_nonzero_biases`]): with zero
-//! biases the fast path would also skip the second convolution away from the scan pixels.
+//! Biases are seeded non-zero, as a trained net's are ([`with_nonzero_biases`]), so the fast
+//! path skips only what it would skip for a trained net.
 //! Inputs are synthetic but shaped like the real ones: sparse scan pixels in 3 channels; for
 //! the classifier, a 17-pixel box (a pallet face 3 m ahead) on an empty canvas. After the
 //! group, the per-image medians and the ratios to stock candle are printed.

@@ -24,10 +24,11 @@ use scanbench_sim::record::Simulator;
 use scanbench_sim::scenario::recipe::{Overrides, Recipe};
 
 /// A seeded network whose biases are drawn uniformly from ±0.1 instead of
-/// [`Sequential::new`]'s zeros. The cost of the sparse convolutions depends on the biases, not
-/// on the kernels: with zero biases every ReLU output away from the scan's pixels is zero and
-/// the next layer skips it, so an untrained net would time a cheaper pass than a trained one,
-/// whose biases are not zero.
+/// [`Sequential::new`]'s zeros, as a trained net's are not zero. What the convolutions may skip
+/// depends on the biases, not on the kernels: with zero biases every ReLU output away from the
+/// scan's pixels is zero, so the padding is background too. Before the layers were told their
+/// input's background, zero biases let the second convolution skip what a trained net computed
+/// (the bench then timed 7.1 ms for 11.4 ms).
 pub fn with_nonzero_biases(config: SequentialConfig, seed: u64) -> Sequential {
     let mut net = Sequential::new(config, seed).expect("net");
     let mut rng = StdRng::seed_from_u64(seed ^ 0xb1a5);

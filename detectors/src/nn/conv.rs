@@ -933,13 +933,13 @@ impl Runs {
     /// skipping those pixels changes no bit. A pixel differs when any channel's bits differ
     /// from `bg`'s, except that with an all-zero `bg` every zero (`-0.0` too) is background: a
     /// zero product then adds nothing to an accumulator that starts at `+0`, whatever the
-    /// order. When `skip` is false every pixel is computed.
-    pub(crate) fn find(&mut self, s: &Conv2dSpec, g: Geom, input: &[f32], bg: &[f32], skip: bool) {
+    /// order.
+    pub(crate) fn find(&mut self, s: &Conv2dSpec, g: Geom, input: &[f32], bg: &[f32]) {
         let (pt, pl) = s.pads();
         self.runs.clear();
         self.starts.clear();
         let zero_bg = bg.iter().all(|&b| b == 0.0);
-        if !skip || s.cin == 0 || g.w == 0 {
+        if s.cin == 0 || g.w == 0 {
             for _ in 0..g.ho {
                 self.starts.push(self.runs.len());
                 if g.wo > 0 {
@@ -1117,7 +1117,7 @@ pub(crate) fn conv2d_on_background_into(
         return Ok(vec![0.0; s.cout]);
     };
     let one = |src: &[f32], dst: &mut [f32], runs: &mut Runs, par: bool| {
-        runs.find(s, g, src, background, true);
+        runs.find(s, g, src, background);
         conv_forward_image_runs(isa, s, g, src, kernel, bias, runs, &fill, dst, par);
     };
     if !images_in_parallel(input.n, g.ho) {
@@ -1507,17 +1507,15 @@ mod span_tests {
         x[3 * 12 + 9] = 1.0;
         let none: &[(usize, usize)] = &[];
         let mut r = Runs::default();
-        r.find(&s, g, &x, &[0.5], true);
+        r.find(&s, g, &x, &[0.5]);
         assert_eq!(r.row(0), none);
         assert_eq!(r.row(1), &[(5, 12)], "5..8 and 9..12 merged across one pixel");
         assert_eq!(r.row(4), &[(1, 4), (8, 11)], "a gap of four pixels kept");
         assert_eq!(r.row(2), &[(1, 12)]);
         let zeros: Vec<f32> = x.iter().map(|&v| if v == 0.5 { -0.0 } else { v }).collect();
-        r.find(&s, g, &zeros, &[0.0], true);
+        r.find(&s, g, &zeros, &[0.0]);
         assert_eq!(r.row(1), &[(5, 12)], "-0 is background when the background is zero");
-        r.find(&s, g, &zeros, &[0.5], true);
-        assert_eq!(r.row(0), &[(0, 12)]);
-        r.find(&s, g, &x, &[0.5], false);
+        r.find(&s, g, &zeros, &[0.5]);
         assert_eq!(r.row(0), &[(0, 12)]);
     }
 
