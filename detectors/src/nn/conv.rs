@@ -1112,13 +1112,13 @@ pub(crate) fn conv2d_on_background_into(
     let zero_bg = background.iter().all(|&b| b == 0.0);
     let fill = Fill::new(isa, s, g, kernel, bias, background)
         .filter(|_| zero_bg || !planar::applies(isa, s, g));
-    let Some(fill) = fill else {
-        conv_forward_batch(isa, s, g, &input.data, kernel, bias, &mut out.data, input.n);
-        return Ok(vec![0.0; s.cout]);
-    };
-    let one = |src: &[f32], dst: &mut [f32], runs: &mut Runs, par: bool| {
-        runs.find(s, g, src, background);
-        conv_forward_image_runs(isa, s, g, src, kernel, bias, runs, &fill, dst, par);
+    // Without a fill (a non-zero background the kernel cannot reproduce), every pixel.
+    let one = |src: &[f32], dst: &mut [f32], runs: &mut Runs, par: bool| match &fill {
+        Some(fill) => {
+            runs.find(s, g, src, background);
+            conv_forward_image_runs(isa, s, g, src, kernel, bias, runs, fill, dst, par);
+        }
+        None => conv_forward_image(isa, s, g, src, kernel, bias, dst, par),
     };
     if !images_in_parallel(input.n, g.ho) {
         let mut runs = Runs::default();
@@ -1132,33 +1132,7 @@ pub(crate) fn conv2d_on_background_into(
             .zip(out.data.par_chunks_exact_mut(olen))
             .for_each_init(Runs::default, |runs, (src, dst)| one(src, dst, runs, false));
     }
-    Ok(fill.interior)
-}
-
-/// The dense forward over a batch, every pixel computed (images or rows in parallel as in
-/// [`conv2d_on_background`]).
-#[allow(clippy::too_many_arguments)]
-fn conv_forward_batch(
-    isa: Isa,
-    s: &Conv2dSpec,
-    g: Geom,
-    input: &[f32],
-    kernel: &[f32],
-    bias: &[f32],
-    out: &mut [f32],
-    n: usize,
-) {
-    let (ilen, olen) = (g.h * g.w * s.cin, g.ho * g.wo * s.cout);
-    if !images_in_parallel(n, g.ho) {
-        for (src, dst) in input.chunks_exact(ilen).zip(out.chunks_exact_mut(olen)) {
-            conv_forward_image(isa, s, g, src, kernel, bias, dst, true);
-        }
-    } else {
-        input
-            .par_chunks_exact(ilen)
-            .zip(out.par_chunks_exact_mut(olen))
-            .for_each(|(src, dst)| conv_forward_image(isa, s, g, src, kernel, bias, dst, false));
-    }
+    Ok(fill.map_or_else(|| vec![0.0; s.cout], |f| f.interior))
 }
 
 /// Adds a batch's kernel gradient (taps in parallel: each tap owns its `cin × cout` block and
