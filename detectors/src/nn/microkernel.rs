@@ -64,22 +64,47 @@ fn interior(taps: &[Tap], q0: usize, p: usize) -> bool {
     })
 }
 
-/// `P` output slots × `NV` vectors of output channels starting at `o0`, summed over the taps.
+/// Output channels of a block of `NV` vectors whose last vector holds `last` channels when
+/// `TAIL` (a masked vector: the remainder of a layer's channels in the same pass), else all
+/// `NV * LANES`.
+#[inline(always)]
+fn block_channels<V: Vf, const NV: usize, const TAIL: bool>(last: usize) -> usize {
+    if TAIL { (NV - 1) * V::LANES + last } else { NV * V::LANES }
+}
+
+/// Weight vector `v` of a block: the last one of a `TAIL` block is a masked load of `last`
+/// channels (the other lanes zero), so no weight past the layer's channels is read.
 ///
 /// # Safety
-/// Must run inside code compiled for `V`'s instruction set; `o0 + NV * LANES <= ldw`.
+/// As [`Vf::load`] / [`Vf::load_n`].
 #[inline(always)]
-unsafe fn block<V: Vf, const P: usize, const NV: usize, const CHECKED: bool>(
+unsafe fn weights<V: Vf, const NV: usize, const TAIL: bool>(
+    p: *const f32,
+    v: usize,
+    last: usize,
+) -> V {
+    // SAFETY: forwarded to the caller's guarantee.
+    unsafe { if TAIL && v + 1 == NV { V::load_n(p, last) } else { V::load(p) } }
+}
+
+/// `P` output slots × `NV` vectors of output channels starting at `o0`, summed over the taps
+/// (the last vector holding `last` channels when `TAIL`, see [`block_channels`]).
+///
+/// # Safety
+/// Must run inside code compiled for `V`'s instruction set; `o0 + block_channels <= ldw`.
+#[inline(always)]
+unsafe fn block<V: Vf, const P: usize, const NV: usize, const CHECKED: bool, const TAIL: bool>(
     taps: &[Tap],
     ldw: usize,
     q0: usize,
     o0: usize,
+    last: usize,
 ) -> [[V; NV]; P] {
     // SAFETY: `V` matches the compiled instruction set (caller); reads are bounds-checked
     // below (asserts, or the per-slot test in the checked variant).
     unsafe {
         let mut acc = [[V::zero(); NV]; P];
-        let cb = NV * V::LANES;
+        let cb = block_channels::<V, NV, TAIL>(last);
         for t in taps {
             assert!(t.cj == 0 || (t.cj - 1) * ldw + o0 + cb <= t.w.len());
             let wp = t.w.as_ptr().add(o0);
@@ -95,7 +120,8 @@ unsafe fn block<V: Vf, const P: usize, const NV: usize, const CHECKED: bool>(
                     for (j, &a) in px.iter().enumerate() {
                         let av = V::splat(a);
                         for (v, accv) in accp.iter_mut().enumerate() {
-                            *accv = V::fma(av, V::load(wp.add(j * ldw + v * V::LANES)), *accv);
+                            let w = weights::<V, NV, TAIL>(wp.add(j * ldw + v * V::LANES), v, last);
+                            *accv = V::fma(av, w, *accv);
                         }
                     }
                 }
@@ -107,14 +133,14 @@ unsafe fn block<V: Vf, const P: usize, const NV: usize, const CHECKED: bool>(
                 // plus an immediate offset, so the P rows need no extra registers.
                 let a = &mut acc;
                 match step {
-                    1 => inner::<V, P, NV, 1>(rp, wp, t.cj, ldw, 1, a),
-                    8 => inner::<V, P, NV, 8>(rp, wp, t.cj, ldw, 8, a),
-                    16 => inner::<V, P, NV, 16>(rp, wp, t.cj, ldw, 16, a),
-                    32 => inner::<V, P, NV, 32>(rp, wp, t.cj, ldw, 32, a),
-                    64 => inner::<V, P, NV, 64>(rp, wp, t.cj, ldw, 64, a),
-                    128 => inner::<V, P, NV, 128>(rp, wp, t.cj, ldw, 128, a),
-                    256 => inner::<V, P, NV, 256>(rp, wp, t.cj, ldw, 256, a),
-                    _ => inner::<V, P, NV, 0>(rp, wp, t.cj, ldw, step, a),
+                    1 => inner::<V, P, NV, 1, TAIL>(rp, wp, t.cj, ldw, 1, last, a),
+                    8 => inner::<V, P, NV, 8, TAIL>(rp, wp, t.cj, ldw, 8, last, a),
+                    16 => inner::<V, P, NV, 16, TAIL>(rp, wp, t.cj, ldw, 16, last, a),
+                    32 => inner::<V, P, NV, 32, TAIL>(rp, wp, t.cj, ldw, 32, last, a),
+                    64 => inner::<V, P, NV, 64, TAIL>(rp, wp, t.cj, ldw, 64, last, a),
+                    128 => inner::<V, P, NV, 128, TAIL>(rp, wp, t.cj, ldw, 128, last, a),
+                    256 => inner::<V, P, NV, 256, TAIL>(rp, wp, t.cj, ldw, 256, last, a),
+                    _ => inner::<V, P, NV, 0, TAIL>(rp, wp, t.cj, ldw, step, last, a),
                 }
             }
         }
@@ -126,15 +152,17 @@ unsafe fn block<V: Vf, const P: usize, const NV: usize, const CHECKED: bool>(
 /// over `j < cj`, with `step = STEP` when `STEP > 0`.
 ///
 /// # Safety
-/// As [`block`]; `rp` valid for `(P - 1) * step + cj` floats, `wp` for `(cj - 1) * ldw + NV *
-/// LANES`.
+/// As [`block`]; `rp` valid for `(P - 1) * step + cj` floats, `wp` for `(cj - 1) * ldw +`
+/// [`block_channels`].
 #[inline(always)]
-unsafe fn inner<V: Vf, const P: usize, const NV: usize, const STEP: usize>(
+#[allow(clippy::too_many_arguments)]
+unsafe fn inner<V: Vf, const P: usize, const NV: usize, const STEP: usize, const TAIL: bool>(
     rp: *const f32,
     wp: *const f32,
     cj: usize,
     ldw: usize,
     step: usize,
+    last: usize,
     acc: &mut [[V; NV]; P],
 ) {
     let step = if STEP > 0 { STEP } else { step };
@@ -143,7 +171,7 @@ unsafe fn inner<V: Vf, const P: usize, const NV: usize, const STEP: usize>(
         for j in 0..cj {
             let mut wv = [V::zero(); NV];
             for (v, w) in wv.iter_mut().enumerate() {
-                *w = V::load(wp.add(j * ldw + v * V::LANES));
+                *w = weights::<V, NV, TAIL>(wp.add(j * ldw + v * V::LANES), v, last);
             }
             for (p, accp) in acc.iter_mut().enumerate() {
                 let av = V::splat(*rp.add(p * step + j));
@@ -168,32 +196,33 @@ const STAGE: usize = 4096;
 /// # Safety
 /// As [`block`]; every tap has `P * cj <= STAGE`.
 #[inline(always)]
-unsafe fn block_staged<V: Vf, const P: usize, const NV: usize>(
+unsafe fn block_staged<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
     taps: &[Tap],
     ldw: usize,
     q0: usize,
     nq: usize,
     o0: usize,
+    last: usize,
 ) -> [[V; NV]; P] {
     let mut stage = [std::mem::MaybeUninit::<f32>::uninit(); STAGE];
     // SAFETY: `V` matches the compiled instruction set (caller); the stage is fully written
     // (P * cj floats) before the inner loop reads it, and the weight bound is asserted.
     unsafe {
         let mut acc = [[V::zero(); NV]; P];
-        let cb = NV * V::LANES;
+        let cb = block_channels::<V, NV, TAIL>(last);
         for t in taps {
             assert!(P * t.cj <= STAGE);
             assert!(t.cj == 0 || (t.cj - 1) * ldw + o0 + cb <= t.w.len());
             let (st, a) = (&mut stage, &mut acc);
             match t.cj {
-                1 => staged_tap::<V, P, NV, 1>(t, q0, nq, ldw, o0, st, a),
-                8 => staged_tap::<V, P, NV, 8>(t, q0, nq, ldw, o0, st, a),
-                16 => staged_tap::<V, P, NV, 16>(t, q0, nq, ldw, o0, st, a),
-                32 => staged_tap::<V, P, NV, 32>(t, q0, nq, ldw, o0, st, a),
-                64 => staged_tap::<V, P, NV, 64>(t, q0, nq, ldw, o0, st, a),
-                128 => staged_tap::<V, P, NV, 128>(t, q0, nq, ldw, o0, st, a),
-                256 => staged_tap::<V, P, NV, 256>(t, q0, nq, ldw, o0, st, a),
-                _ => staged_tap::<V, P, NV, 0>(t, q0, nq, ldw, o0, st, a),
+                1 => staged_tap::<V, P, NV, 1, TAIL>(t, q0, nq, ldw, o0, last, st, a),
+                8 => staged_tap::<V, P, NV, 8, TAIL>(t, q0, nq, ldw, o0, last, st, a),
+                16 => staged_tap::<V, P, NV, 16, TAIL>(t, q0, nq, ldw, o0, last, st, a),
+                32 => staged_tap::<V, P, NV, 32, TAIL>(t, q0, nq, ldw, o0, last, st, a),
+                64 => staged_tap::<V, P, NV, 64, TAIL>(t, q0, nq, ldw, o0, last, st, a),
+                128 => staged_tap::<V, P, NV, 128, TAIL>(t, q0, nq, ldw, o0, last, st, a),
+                256 => staged_tap::<V, P, NV, 256, TAIL>(t, q0, nq, ldw, o0, last, st, a),
+                _ => staged_tap::<V, P, NV, 0, TAIL>(t, q0, nq, ldw, o0, last, st, a),
             }
         }
         acc
@@ -206,12 +235,14 @@ unsafe fn block_staged<V: Vf, const P: usize, const NV: usize>(
 /// # Safety
 /// As [`block_staged`], with the asserts it makes.
 #[inline(always)]
-unsafe fn staged_tap<V: Vf, const P: usize, const NV: usize, const CJ: usize>(
+#[allow(clippy::too_many_arguments)]
+unsafe fn staged_tap<V: Vf, const P: usize, const NV: usize, const CJ: usize, const TAIL: bool>(
     t: &Tap,
     q0: usize,
     nq: usize,
     ldw: usize,
     o0: usize,
+    last: usize,
     stage: &mut [std::mem::MaybeUninit<f32>; STAGE],
     acc: &mut [[V; NV]; P],
 ) {
@@ -238,28 +269,31 @@ unsafe fn staged_tap<V: Vf, const P: usize, const NV: usize, const CJ: usize>(
             }
         }
         let sp = stage.as_ptr().cast::<f32>();
-        inner::<V, P, NV, CJ>(sp, t.w.as_ptr().add(o0), cj, ldw, cj, acc);
+        inner::<V, P, NV, CJ, TAIL>(sp, t.w.as_ptr().add(o0), cj, ldw, cj, last, acc);
     }
 }
 
-/// Stores slots `from..to` of a block whose slot 0 is output slot `q0`.
+/// Stores slots `from..to` of a block whose slot 0 is output slot `q0` (of a `TAIL` block's
+/// last vector, only its `last` channels: bias, old values and stores are masked).
 ///
 /// # Safety
 /// As [`block`].
 #[inline(always)]
-unsafe fn store<V: Vf, const P: usize, const NV: usize>(
+#[allow(clippy::too_many_arguments)]
+unsafe fn store<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
     acc: &[[V; NV]; P],
     q0: usize,
     from: usize,
     to: usize,
     o0: usize,
+    last: usize,
     o: &RowOut,
     out: &mut [f32],
 ) {
-    let cb = NV * V::LANES;
+    let cb = block_channels::<V, NV, TAIL>(last);
     assert!(from < to && to <= P);
-    let last = (q0 + to - 1) * o.ostride + o.ophase;
-    assert!(last * o.cout + o0 + cb <= out.len());
+    let last_px = (q0 + to - 1) * o.ostride + o.ophase;
+    assert!(last_px * o.cout + o0 + cb <= out.len());
     if let Some(b) = o.bias {
         assert!(o0 + cb <= b.len());
     }
@@ -268,17 +302,24 @@ unsafe fn store<V: Vf, const P: usize, const NV: usize>(
         for (p, accp) in acc.iter().enumerate().take(to).skip(from) {
             let dst = out.as_mut_ptr().add(((q0 + p) * o.ostride + o.ophase) * o.cout + o0);
             for (v, &a) in accp.iter().enumerate() {
+                let masked = TAIL && v + 1 == NV;
                 let mut x = a;
                 if let Some(b) = o.bias {
-                    x = V::add(x, V::load(b.as_ptr().add(o0 + v * V::LANES)));
+                    let bp = b.as_ptr().add(o0 + v * V::LANES);
+                    x = V::add(x, if masked { V::load_n(bp, last) } else { V::load(bp) });
                 }
                 if o.accumulate {
-                    x = V::add(x, V::load(dst.add(v * V::LANES)));
+                    let dp = dst.add(v * V::LANES);
+                    x = V::add(x, if masked { V::load_n(dp, last) } else { V::load(dp) });
                 }
                 if o.relu {
                     x = V::relu(x);
                 }
-                x.store(dst.add(v * V::LANES));
+                if masked {
+                    x.store_n(dst.add(v * V::LANES), last);
+                } else {
+                    x.store(dst.add(v * V::LANES));
+                }
             }
         }
     }
@@ -291,21 +332,22 @@ unsafe fn store<V: Vf, const P: usize, const NV: usize>(
 /// # Safety
 /// As [`block`].
 #[inline(always)]
-unsafe fn full_block<V: Vf, const P: usize, const NV: usize>(
+unsafe fn full_block<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
     taps: &[Tap],
     o: &RowOut,
     q0: usize,
     o0: usize,
+    last: usize,
     stageable: bool,
 ) -> [[V; NV]; P] {
     // SAFETY: forwarded to the caller's guarantee; staging only where every tap fits.
     unsafe {
         if interior(taps, q0, P) {
-            block::<V, P, NV, false>(taps, o.cout, q0, o0)
+            block::<V, P, NV, false, TAIL>(taps, o.cout, q0, o0, last)
         } else if stageable {
-            block_staged::<V, P, NV>(taps, o.cout, q0, o.nq, o0)
+            block_staged::<V, P, NV, TAIL>(taps, o.cout, q0, o.nq, o0, last)
         } else {
-            block::<V, P, NV, true>(taps, o.cout, q0, o0)
+            block::<V, P, NV, true, TAIL>(taps, o.cout, q0, o0, last)
         }
     }
 }
@@ -321,10 +363,11 @@ unsafe fn full_block<V: Vf, const P: usize, const NV: usize>(
 /// # Safety
 /// Must run inside code compiled for `V`'s instruction set.
 #[inline(always)]
-unsafe fn row_cb<V: Vf, const P: usize, const NV: usize>(
+unsafe fn row_cb<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
     taps: &[Tap],
     o: &RowOut,
     o0: usize,
+    last: usize,
     out: &mut [f32],
 ) {
     // SAFETY: forwarded to the caller's guarantee; staging only where every tap fits.
@@ -333,12 +376,13 @@ unsafe fn row_cb<V: Vf, const P: usize, const NV: usize>(
         let stageable = taps.iter().all(|t| P * t.cj <= STAGE);
         let mut q0 = 0;
         while q0 + P <= nq {
-            store::<V, P, NV>(
-                &full_block::<V, P, NV>(taps, o, q0, o0, stageable),
+            store::<V, P, NV, TAIL>(
+                &full_block::<V, P, NV, TAIL>(taps, o, q0, o0, last, stageable),
                 q0,
                 0,
                 P,
                 o0,
+                last,
                 o,
                 out,
             );
@@ -349,22 +393,23 @@ unsafe fn row_cb<V: Vf, const P: usize, const NV: usize>(
         }
         if nq >= P {
             let q1 = nq - P;
-            store::<V, P, NV>(
-                &full_block::<V, P, NV>(taps, o, q1, o0, stageable),
+            store::<V, P, NV, TAIL>(
+                &full_block::<V, P, NV, TAIL>(taps, o, q1, o0, last, stageable),
                 q1,
                 q0 - q1,
                 P,
                 o0,
+                last,
                 o,
                 out,
             );
         } else if stageable {
-            let acc = block_staged::<V, P, NV>(taps, o.cout, q0, nq, o0);
-            store::<V, P, NV>(&acc, q0, 0, nq - q0, o0, o, out);
+            let acc = block_staged::<V, P, NV, TAIL>(taps, o.cout, q0, nq, o0, last);
+            store::<V, P, NV, TAIL>(&acc, q0, 0, nq - q0, o0, last, o, out);
         } else {
             while q0 < nq {
-                let acc = block::<V, 1, NV, true>(taps, o.cout, q0, o0);
-                store::<V, 1, NV>(&acc, q0, 0, 1, o0, o, out);
+                let acc = block::<V, 1, NV, true, TAIL>(taps, o.cout, q0, o0, last);
+                store::<V, 1, NV, TAIL>(&acc, q0, 0, 1, o0, last, o, out);
                 q0 += 1;
             }
         }
@@ -377,38 +422,57 @@ pub(crate) fn channel_block(remaining: usize) -> usize {
     [32, 16, 8, 4, 1].into_iter().find(|&b| b <= remaining).unwrap_or(1)
 }
 
+/// The channel block of the AVX-512 kernels: as [`channel_block`], but a remainder that is
+/// not 16, 8, 4 or 1 channels runs in one pass whose last vector is masked (33-47 channels as
+/// three vectors, 17-31 as two, 2-15 as one). A 40-channel layer is then one pass over its
+/// taps instead of a 32-channel pass and an 8-channel one of 16-slot blocks (which, on the
+/// short runs of a sparse layer, mostly compute padding slots), and a 2-unit layer one pass
+/// instead of two scalar ones.
+#[inline(always)]
+pub(crate) fn wide_channel_block(remaining: usize) -> usize {
+    match remaining {
+        33..=47 | 17..=31 | 2..=3 | 5..=7 | 9..=15 => remaining,
+        r if r >= 32 => 32,
+        r => channel_block(r),
+    }
+}
+
 #[inline(always)]
 fn conv_row_generic<const FMA: bool, const WIDE: bool>(taps: &[Tap], o: &RowOut, out: &mut [f32]) {
     let mut o0 = 0;
     while o0 < o.cout {
-        let cb = channel_block(o.cout - o0);
+        let r = o.cout - o0;
+        let cb = if FMA && WIDE { wide_channel_block(r) } else { channel_block(r) };
         // SAFETY: the dispatcher compiled this instance for AVX-512 (FMA && WIDE), AVX2+FMA
         // (FMA) or the baseline (neither), and only the matching vector types are used.
         unsafe {
             #[cfg(target_arch = "x86_64")]
             match (cb, FMA, WIDE) {
-                (32, true, true) => row_cb::<Z16, 6, 2>(taps, o, o0, out),
-                (16, true, true) => row_cb::<Z16, 12, 1>(taps, o, o0, out),
-                (8, true, true) => row_cb::<Y8, 16, 1>(taps, o, o0, out),
-                (4, true, true) => row_cb::<X4, 16, 1>(taps, o, o0, out),
-                (32, true, false) => row_cb::<Y8, 3, 4>(taps, o, o0, out),
-                (16, true, false) => row_cb::<Y8, 6, 2>(taps, o, o0, out),
-                (8, true, false) => row_cb::<Y8, 12, 1>(taps, o, o0, out),
-                (4, true, false) => row_cb::<X4, 12, 1>(taps, o, o0, out),
-                (_, true, _) => row_cb::<F1, 8, 1>(taps, o, o0, out),
-                (32, false, _) => row_cb::<S1, 4, 32>(taps, o, o0, out),
-                (16, false, _) => row_cb::<S1, 4, 16>(taps, o, o0, out),
-                (8, false, _) => row_cb::<S1, 4, 8>(taps, o, o0, out),
-                (4, false, _) => row_cb::<S1, 4, 4>(taps, o, o0, out),
-                _ => row_cb::<S1, 4, 1>(taps, o, o0, out),
+                (32, true, true) => row_cb::<Z16, 6, 2, false>(taps, o, o0, 16, out),
+                (33..=47, true, true) => row_cb::<Z16, 6, 3, true>(taps, o, o0, cb - 32, out),
+                (17..=31, true, true) => row_cb::<Z16, 6, 2, true>(taps, o, o0, cb - 16, out),
+                (16, true, true) => row_cb::<Z16, 12, 1, false>(taps, o, o0, 16, out),
+                (8, true, true) => row_cb::<Y8, 16, 1, false>(taps, o, o0, 8, out),
+                (4, true, true) => row_cb::<X4, 16, 1, false>(taps, o, o0, 4, out),
+                (2..=15, true, true) => row_cb::<Z16, 8, 1, true>(taps, o, o0, cb, out),
+                (32, true, false) => row_cb::<Y8, 3, 4, false>(taps, o, o0, 8, out),
+                (16, true, false) => row_cb::<Y8, 6, 2, false>(taps, o, o0, 8, out),
+                (8, true, false) => row_cb::<Y8, 12, 1, false>(taps, o, o0, 8, out),
+                (4, true, false) => row_cb::<X4, 12, 1, false>(taps, o, o0, 4, out),
+                (_, true, _) => row_cb::<F1, 8, 1, false>(taps, o, o0, 1, out),
+                (32, false, _) => row_cb::<S1, 4, 32, false>(taps, o, o0, 1, out),
+                (16, false, _) => row_cb::<S1, 4, 16, false>(taps, o, o0, 1, out),
+                (8, false, _) => row_cb::<S1, 4, 8, false>(taps, o, o0, 1, out),
+                (4, false, _) => row_cb::<S1, 4, 4, false>(taps, o, o0, 1, out),
+                _ => row_cb::<S1, 4, 1, false>(taps, o, o0, 1, out),
             }
             #[cfg(not(target_arch = "x86_64"))]
             match cb {
-                32 => row_cb::<S1, 4, 32>(taps, o, o0, out),
-                16 => row_cb::<S1, 4, 16>(taps, o, o0, out),
-                8 => row_cb::<S1, 4, 8>(taps, o, o0, out),
-                4 => row_cb::<S1, 4, 4>(taps, o, o0, out),
-                _ => row_cb::<S1, 4, 1>(taps, o, o0, out),
+                32 => row_cb::<S1, 4, 32, false>(taps, o, o0, 1, out),
+                16 => row_cb::<S1, 4, 16, false>(taps, o, o0, 1, out),
+                8 => row_cb::<S1, 4, 8, false>(taps, o, o0, 1, out),
+                4 => row_cb::<S1, 4, 4, false>(taps, o, o0, 1, out),
+                _ => row_cb::<S1, 4, 1, false>(taps, o, o0, 1, out),
             }
         }
         o0 += cb;
@@ -609,13 +673,34 @@ mod tests {
 
     /// Every row length (shorter than, equal to and longer than each register block, so full,
     /// overlapping-tail and short staged blocks all run), strides, offsets reaching past both
-    /// ends, channel counts and output modes: the bits of the one-product-at-a-time sum.
+    /// ends, channel counts (with and without a masked last vector) and output modes: the bits
+    /// of the one-product-at-a-time sum, and nothing written past a pixel's channels.
     #[test]
     fn conv_row_blocking_matches_the_naive_sum_bit_for_bit() {
         let mut seed = 0;
         for isa in [Isa::Avx512, Isa::Avx2, Isa::Scalar] {
             let fused = isa.supported() != Isa::Scalar;
-            for (cout, cj) in [(8, 1), (8, 8), (16, 8), (32, 16), (40, 3), (1, 8), (4, 16)] {
+            // With AVX-512, 40, 47, 33, 25, 17, 13, 9 and 2 channels (and 50's last 18) run
+            // with a masked last vector.
+            let shapes = [
+                (8, 1),
+                (8, 8),
+                (16, 8),
+                (32, 16),
+                (40, 3),
+                (1, 8),
+                (4, 16),
+                (40, 40),
+                (47, 5),
+                (33, 2),
+                (25, 3),
+                (17, 4),
+                (13, 3),
+                (9, 8),
+                (2, 8),
+                (50, 3),
+            ];
+            for (cout, cj) in shapes {
                 for nq in [1, 3, 7, 12, 13, 16, 17, 25, 40] {
                     for (stride, offs) in [(1, [-1isize, 0, 1]), (4, [-1, 2, 4]), (2, [-3, 0, 5])] {
                         seed += 1;

@@ -20,6 +20,27 @@ pub(crate) trait Vf: Copy {
     unsafe fn load(p: *const f32) -> Self;
     /// Unaligned store of `LANES` floats.
     unsafe fn store(self, p: *mut f32);
+    /// Load of the first `n` floats (`1 <= n <= LANES`), zeros in the other lanes; `p` need
+    /// only be valid for `n` floats.
+    unsafe fn load_n(p: *const f32, n: usize) -> Self {
+        let mut buf = [0.0f32; 16];
+        assert!(n <= Self::LANES && Self::LANES <= buf.len());
+        // SAFETY: the caller guarantees `p` is valid for `n` floats; `buf` holds LANES.
+        unsafe {
+            std::ptr::copy_nonoverlapping(p, buf.as_mut_ptr(), n);
+            Self::load(buf.as_ptr())
+        }
+    }
+    /// Store of the first `n` lanes (`1 <= n <= LANES`); nothing past `p + n` is written.
+    unsafe fn store_n(self, p: *mut f32, n: usize) {
+        let mut buf = [0.0f32; 16];
+        assert!(n <= Self::LANES && Self::LANES <= buf.len());
+        // SAFETY: the caller guarantees `p` is valid for `n` floats; `buf` holds LANES.
+        unsafe {
+            self.store(buf.as_mut_ptr());
+            std::ptr::copy_nonoverlapping(buf.as_ptr(), p, n);
+        }
+    }
     /// `a * b + c` (fused where the instruction set has it).
     unsafe fn fma(a: Self, b: Self, c: Self) -> Self;
     /// `a + b`.
@@ -106,7 +127,7 @@ impl Vf for F1 {
 
 macro_rules! x86_vector {
     ($name:ident, $t:ty, $lanes:expr, $zero:ident, $set1:ident, $loadu:ident, $storeu:ident,
-     $fmadd:ident, $add:ident, $max:ident) => {
+     $fmadd:ident, $add:ident, $max:ident $(, { $($masked:tt)* })?) => {
         #[cfg(target_arch = "x86_64")]
         #[derive(Clone, Copy)]
         pub(crate) struct $name($t);
@@ -149,6 +170,7 @@ macro_rules! x86_vector {
                 // SAFETY: as `zero`.
                 $name(unsafe { $max(a.0, $zero()) })
             }
+            $($($masked)*)?
         }
     };
 }
@@ -172,8 +194,29 @@ x86_vector!(
     _mm512_storeu_ps,
     _mm512_fmadd_ps,
     _mm512_add_ps,
-    _mm512_max_ps
+    _mm512_max_ps,
+    {
+        #[inline(always)]
+        unsafe fn load_n(p: *const f32, n: usize) -> Self {
+            debug_assert!((1..=16).contains(&n));
+            // SAFETY: as `load`; masked-off lanes are neither read nor faulted on.
+            Z16(unsafe { _mm512_maskz_loadu_ps(lane_mask(n), p) })
+        }
+        #[inline(always)]
+        unsafe fn store_n(self, p: *mut f32, n: usize) {
+            debug_assert!((1..=16).contains(&n));
+            // SAFETY: as `store`; masked-off lanes are not written.
+            unsafe { _mm512_mask_storeu_ps(p, lane_mask(n), self.0) }
+        }
+    }
 );
+
+/// The mask of the first `n` of 16 lanes.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn lane_mask(n: usize) -> __mmask16 {
+    ((1u32 << n.min(16)) - 1) as __mmask16
+}
 x86_vector!(
     Y8,
     __m256,
