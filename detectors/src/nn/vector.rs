@@ -21,7 +21,9 @@ pub(crate) trait Vf: Copy {
     /// Unaligned store of `LANES` floats.
     unsafe fn store(self, p: *mut f32);
     /// Load of the first `n` floats (`1 <= n <= LANES`), zeros in the other lanes; `p` need
-    /// only be valid for `n` floats.
+    /// only be valid for `n` floats. (Only `Z16` uses it in a kernel; the default goes through
+    /// a buffer.)
+    #[inline(always)]
     unsafe fn load_n(p: *const f32, n: usize) -> Self {
         let mut buf = [0.0f32; 16];
         assert!(n <= Self::LANES && Self::LANES <= buf.len());
@@ -32,6 +34,7 @@ pub(crate) trait Vf: Copy {
         }
     }
     /// Store of the first `n` lanes (`1 <= n <= LANES`); nothing past `p + n` is written.
+    #[inline(always)]
     unsafe fn store_n(self, p: *mut f32, n: usize) {
         let mut buf = [0.0f32; 16];
         assert!(n <= Self::LANES && Self::LANES <= buf.len());
@@ -217,6 +220,7 @@ x86_vector!(
 fn lane_mask(n: usize) -> __mmask16 {
     ((1u32 << n.min(16)) - 1) as __mmask16
 }
+
 x86_vector!(
     Y8,
     __m256,
