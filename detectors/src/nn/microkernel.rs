@@ -72,13 +72,14 @@ fn block_channels<V: Vf, const NV: usize, const TAIL: bool>(last: usize) -> usiz
     if TAIL { (NV - 1) * V::LANES + last } else { NV * V::LANES }
 }
 
-/// Weight vector `v` of a block: the last one of a `TAIL` block is a masked load of `last`
-/// channels (the other lanes zero), so no weight past the layer's channels is read.
+/// Vector `v` of a block's channels (weights, biases or old outputs): the last one of a
+/// `TAIL` block is a masked load of `last` channels (the other lanes zero), so nothing past
+/// the layer's channels is read.
 ///
 /// # Safety
 /// As [`Vf::load`] / [`Vf::load_n`].
 #[inline(always)]
-unsafe fn weights<V: Vf, const NV: usize, const TAIL: bool>(
+unsafe fn channels<V: Vf, const NV: usize, const TAIL: bool>(
     p: *const f32,
     v: usize,
     last: usize,
@@ -120,7 +121,8 @@ unsafe fn block<V: Vf, const P: usize, const NV: usize, const CHECKED: bool, con
                     for (j, &a) in px.iter().enumerate() {
                         let av = V::splat(a);
                         for (v, accv) in accp.iter_mut().enumerate() {
-                            let w = weights::<V, NV, TAIL>(wp.add(j * ldw + v * V::LANES), v, last);
+                            let w =
+                                channels::<V, NV, TAIL>(wp.add(j * ldw + v * V::LANES), v, last);
                             *accv = V::fma(av, w, *accv);
                         }
                     }
@@ -171,7 +173,7 @@ unsafe fn inner<V: Vf, const P: usize, const NV: usize, const STEP: usize, const
         for j in 0..cj {
             let mut wv = [V::zero(); NV];
             for (v, w) in wv.iter_mut().enumerate() {
-                *w = weights::<V, NV, TAIL>(wp.add(j * ldw + v * V::LANES), v, last);
+                *w = channels::<V, NV, TAIL>(wp.add(j * ldw + v * V::LANES), v, last);
             }
             for (p, accp) in acc.iter_mut().enumerate() {
                 let av = V::splat(*rp.add(p * step + j));
@@ -302,20 +304,20 @@ unsafe fn store<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
         for (p, accp) in acc.iter().enumerate().take(to).skip(from) {
             let dst = out.as_mut_ptr().add(((q0 + p) * o.ostride + o.ophase) * o.cout + o0);
             for (v, &a) in accp.iter().enumerate() {
-                let masked = TAIL && v + 1 == NV;
                 let mut x = a;
                 if let Some(b) = o.bias {
-                    let bp = b.as_ptr().add(o0 + v * V::LANES);
-                    x = V::add(x, if masked { V::load_n(bp, last) } else { V::load(bp) });
+                    x = V::add(
+                        x,
+                        channels::<V, NV, TAIL>(b.as_ptr().add(o0 + v * V::LANES), v, last),
+                    );
                 }
                 if o.accumulate {
-                    let dp = dst.add(v * V::LANES);
-                    x = V::add(x, if masked { V::load_n(dp, last) } else { V::load(dp) });
+                    x = V::add(x, channels::<V, NV, TAIL>(dst.add(v * V::LANES), v, last));
                 }
                 if o.relu {
                     x = V::relu(x);
                 }
-                if masked {
+                if TAIL && v + 1 == NV {
                     x.store_n(dst.add(v * V::LANES), last);
                 } else {
                     x.store(dst.add(v * V::LANES));
