@@ -295,3 +295,140 @@ fn inlined_integer_power_has_the_bits_of_powi() {
         }
     }
 }
+
+/// The noise model one beam at a time, written from the module docs of [`super::noise`] with no
+/// passes: what [`Lidar::measure_with`] must reproduce bit for bit.
+fn measure_one_beam_at_a_time<R: rand::Rng>(
+    lidar: &Lidar,
+    hits: &[CastHit],
+    rng: &mut R,
+) -> (Vec<f32>, Vec<f32>) {
+    let c = &lidar.cfg;
+    let noise = &c.noise;
+    let mut nr = NoiseRng::from_seed(if noise.is_random() { rng.next_u64() } else { 0 });
+    let exact: Vec<f64> = hits
+        .iter()
+        .map(|h| if h.label == HitKind::Nothing { f64::INFINITY } else { h.range_m })
+        .collect();
+    let (mut ranges, mut intensities) = (Vec::new(), Vec::new());
+    for (i, h) in hits.iter().enumerate() {
+        let resp = lidar.response(h.material);
+        let mut r = exact[i];
+        let mut value = f64::INFINITY;
+        if r.is_finite() {
+            if let Some(mp) = &noise.mixed_pixel {
+                let jump = |j: Option<usize>| match j.map(|j| exact[j]) {
+                    Some(o) if o.is_finite() => ((o - r).abs(), o),
+                    _ => (0.0, f64::NAN),
+                };
+                let (left, right) =
+                    (jump(i.checked_sub(1)), jump(Some(i + 1).filter(|&j| j < hits.len())));
+                let (j, o) = if left.0 >= right.0 { left } else { right };
+                if j > mp.min_jump_m && nr.uniform() < mp.probability {
+                    r += nr.uniform() * (o - r);
+                }
+            }
+            value = r;
+            if let Some(d) = &noise.dropout {
+                let p = d.scale * resp.dropout(h.incidence_cos as f64)
+                    + d.dark_range_gain
+                        * (1.0 - resp.reflectivity)
+                        * r
+                        * r
+                        * (1.0 / (c.range_max_m * c.range_max_m));
+                if nr.uniform() < p {
+                    let nan = d.nan_fraction > 0.0 && nr.uniform() < d.nan_fraction;
+                    value = if nan { f64::NAN } else { f64::INFINITY };
+                }
+            }
+            if value.is_finite()
+                && let Some(s) = &noise.range_sigma
+            {
+                let z: f64 = StandardNormal.sample(&mut nr);
+                value += s.sigma_m(r) * z;
+            }
+        }
+        if noise.quantise && c.quantisation_m > 0.0 {
+            value = round_to_integer(value * (1.0 / c.quantisation_m)) * c.quantisation_m;
+        }
+        if value < c.range_min_m {
+            value = f64::NEG_INFINITY;
+        }
+        if value > c.range_max_m {
+            value = f64::INFINITY;
+        }
+        ranges.push(value as f32);
+        if c.intensities {
+            let v = if value.is_finite() {
+                1000.0 * resp.reflectivity * h.incidence_cos as f64 / (r * r).max(0.25)
+            } else {
+                0.0
+            };
+            intensities.push(v as f32);
+        }
+    }
+    (ranges, intensities)
+}
+
+#[test]
+fn passes_reproduce_the_one_beam_at_a_time_model_bit_for_bit() {
+    use rand::RngExt;
+    let mut materials: Vec<Material> = Scene::builtin("leon_home_apartment").unwrap().materials;
+    let mut odd = Material::neutral("odd");
+    odd.dropout_grazing_exponent = 2.5; // not an integer: the powf path
+    odd.dropout_grazing = 0.9;
+    materials.push(odd);
+    let mut cfgs = vec![LidarConfig::urg_04lx(), LidarConfig::s3000(), LidarConfig::utm_30lx()];
+    let base = LidarConfig::urg_04lx();
+    let (full, off) = (base.noise, NoiseConfig::off());
+    for noise in [
+        off,
+        NoiseConfig { mixed_pixel: full.mixed_pixel, ..off },
+        NoiseConfig { dropout: full.dropout, ..off },
+        NoiseConfig { range_sigma: full.range_sigma, ..off },
+        NoiseConfig { quantise: true, ..off },
+        NoiseConfig {
+            dropout: Some(DropoutConfig { scale: 3.0, dark_range_gain: 0.5, nan_fraction: 0.4 }),
+            mixed_pixel: Some(MixedPixelConfig { probability: 0.9, min_jump_m: 0.05 }),
+            ..full
+        },
+    ] {
+        cfgs.push(LidarConfig { noise, ..base.clone() });
+    }
+    let mut scratch = NoiseScratch::default();
+    let mut g = StdRng::seed_from_u64(11);
+    for (k, cfg) in cfgs.into_iter().enumerate() {
+        let lidar = Lidar::new(cfg).unwrap().with_materials(&materials);
+        for scan in 0..20 {
+            // Runs of similar ranges with jumps, gaps with no return, materials beyond the table.
+            let n = lidar.config().beams;
+            let mut r = 2.0;
+            let hits: Vec<CastHit> = (0..n)
+                .map(|_| {
+                    if g.random_bool(0.05) {
+                        r = g.random_range(0.01..40.0);
+                    }
+                    r = (r + g.random_range(-0.02..0.02f64)).max(0.001);
+                    if g.random_bool(0.08) {
+                        return CastHit::NONE;
+                    }
+                    CastHit {
+                        range_m: r,
+                        label: HitKind::Wall,
+                        material: g.random_range(0..materials.len() as u16 + 2),
+                        incidence_cos: g.random_range(-0.1..1.1f32),
+                    }
+                })
+                .collect();
+            let seed = 1000 * k as u64 + scan;
+            let (want_r, want_i) =
+                measure_one_beam_at_a_time(&lidar, &hits, &mut StdRng::seed_from_u64(seed));
+            let (mut got_r, mut got_i) = (Vec::new(), Vec::new());
+            let mut rng = StdRng::seed_from_u64(seed);
+            lidar.measure_with(&hits, &mut rng, &mut scratch, &mut got_r, &mut got_i);
+            let b = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(b(&got_r), b(&want_r), "config {k}, scan {scan}: ranges");
+            assert_eq!(b(&got_i), b(&want_i), "config {k}, scan {scan}: intensities");
+        }
+    }
+}
