@@ -1,7 +1,7 @@
 //! [`Lidar`]: one configured sensor turning exact casts into noisy scans plus truth.
 
 use super::rng::NoiseRng;
-use super::{LidarConfig, LidarError};
+use super::{LidarConfig, LidarError, RangeSigma};
 use crate::cast::{BeamTable, CastHit, Caster};
 use crate::scene::Material;
 use rand::Rng;
@@ -17,6 +17,8 @@ struct Response {
     grazing: f64,
     /// The grazing exponent when it is a small integer (the fast path), else `None`.
     exponent_int: Option<i32>,
+    /// `exponent_int` as the bits [`powi_unrolled`] reads (0 when it is `None`).
+    exponent_bits: u64,
     exponent: f64,
 }
 
@@ -29,6 +31,7 @@ impl Response {
             base: m.dropout_base,
             grazing: m.dropout_grazing,
             exponent_int,
+            exponent_bits: exponent_int.unwrap_or(0) as u64,
             exponent: k,
         }
     }
@@ -44,6 +47,20 @@ impl Response {
         };
         (self.base + self.grazing * g).clamp(0.0, 1.0)
     }
+}
+
+/// [`powi`] for `k < 32` without its loop's branches: the same products in the same order, and
+/// a product with `1.0` (exact, whatever `r` is) where `powi` skips one. The squarings past
+/// `k`'s top bit never reach `r`. The choice between `x` and `1.0` is a select on the bits.
+#[inline(always)]
+fn powi_unrolled(x: f64, k: u64) -> f64 {
+    let (mut r, mut x) = (1.0f64, x);
+    for bit in 0..5 {
+        let take = 0u64.wrapping_sub((k >> bit) & 1);
+        r *= f64::from_bits((x.to_bits() & take) | (1.0f64.to_bits() & !take));
+        x *= x;
+    }
+    r
 }
 
 /// `x^k` for `0 <= k` (callers guarantee it), by the square-and-multiply loop of compiler-rt's `__powidf2` (what
@@ -78,6 +95,11 @@ pub struct NoiseScratch {
     /// Dropouts: the material's part of the probability and the dark-range coefficient.
     p_surface: Vec<f64>,
     k_dark: Vec<f64>,
+    /// The surface's material, gathered per beam for the dropout pass: base and grazing
+    /// probabilities and the grazing exponent's bits.
+    base: Vec<f64>,
+    grazing: Vec<f64>,
+    exponent_bits: Vec<u64>,
 }
 
 /// Reusable output buffers for [`Lidar::scan_into`] (no allocation per scan once warm).
@@ -98,8 +120,10 @@ pub struct ScanBuffers {
 pub struct Lidar {
     cfg: LidarConfig,
     beams: BeamTable,
+    /// One per material, then [`Material::neutral`]'s for every id beyond them.
     responses: Vec<Response>,
-    fallback: Response,
+    /// Whether every grazing exponent is a small integer (the dropout pass has no branch).
+    integer_exponents: bool,
 }
 
 impl Lidar {
@@ -111,8 +135,8 @@ impl Lidar {
         Ok(Self {
             cfg,
             beams,
-            responses: Vec::new(),
-            fallback: Response::of(&Material::neutral("neutral")),
+            responses: vec![Response::of(&Material::neutral("neutral"))],
+            integer_exponents: true,
         })
     }
 
@@ -120,6 +144,8 @@ impl Lidar {
     /// ids beyond the table behave like [`Material::neutral`].
     pub fn with_materials(mut self, materials: &[Material]) -> Self {
         self.responses = materials.iter().map(Response::of).collect();
+        self.responses.push(Response::of(&Material::neutral("neutral")));
+        self.integer_exponents = self.responses.iter().all(|r| r.exponent_int.is_some());
         self
     }
 
@@ -224,6 +250,11 @@ impl Lidar {
     /// one-beam-at-a-time model of [`super::noise`]: mixing (one draw on a depth edge, a second
     /// when it mixes), dropout (one, a second for `NaN` when `nan_fraction > 0`), Gaussian
     /// noise (when the reading survived).
+    ///
+    /// The array passes are compiled for AVX2 where the CPU has it (no FMA: every operation
+    /// rounds as in the SSE2 build, so the bits are the same). The draw loop is not: there
+    /// LLVM packs the generator's four state words into one vector register and unpacks them
+    /// for every draw, which made the whole model about 1.9× slower.
     pub fn measure_with<R: Rng + ?Sized>(
         &self,
         hits: &[CastHit],
@@ -232,24 +263,69 @@ impl Lidar {
         ranges: &mut Vec<f32>,
         intensities: &mut Vec<f32>,
     ) {
-        let c = &self.cfg;
-        let noise = &c.noise;
+        let seed = if self.cfg.noise.is_random() { rng.next_u64() } else { 0 };
         let n = hits.len();
-        let mut nr = NoiseRng::from_seed(if noise.is_random() { rng.next_u64() } else { 0 });
-        let NoiseScratch { range, reading, other, padded, p_surface, k_dark } = scratch;
         // Every pass writes each element it reads later: no need to clear.
-        for v in [&mut *range, &mut *reading, &mut *other, &mut *p_surface, &mut *k_dark] {
+        let s = scratch;
+        for v in [&mut s.range, &mut s.reading, &mut s.other, &mut s.p_surface, &mut s.k_dark] {
             v.resize(n, 0.0);
         }
-        let (range, reading) = (&mut range[..n], &mut reading[..n]);
-        let (other, p_surface, k_dark) = (&mut other[..n], &mut p_surface[..n], &mut k_dark[..n]);
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            unsafe { self.surfaces_avx2(hits, s) };
+        } else {
+            self.surfaces(hits, s);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.surfaces(hits, s);
+        self.draws(seed, s);
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: as above.
+            unsafe { self.readings_avx2(hits, s, ranges, intensities) };
+            return;
+        }
+        self.readings(hits, s, ranges, intensities);
+    }
+
+    /// [`Lidar::surfaces`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn surfaces_avx2(&self, hits: &[CastHit], s: &mut NoiseScratch) {
+        self.surfaces(hits, s);
+    }
+
+    /// [`Lidar::readings`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn readings_avx2(
+        &self,
+        hits: &[CastHit],
+        s: &NoiseScratch,
+        ranges: &mut Vec<f32>,
+        intensities: &mut Vec<f32>,
+    ) {
+        self.readings(hits, s, ranges, intensities);
+    }
+
+    /// The first array pass: exact ranges, depth edges and each surface's dropout probability
+    /// (scratch already sized to `hits`).
+    #[inline(always)]
+    fn surfaces(&self, hits: &[CastHit], s: &mut NoiseScratch) {
+        let noise = &self.cfg.noise;
+        let n = hits.len();
+        let (range, other) = (&mut s.range[..n], &mut s.other[..n]);
+        let (p_surface, k_dark) = (&mut s.p_surface[..n], &mut s.k_dark[..n]);
         for (r, h) in range.iter_mut().zip(hits) {
             *r = if h.label == HitKind::Nothing { f64::INFINITY } else { h.range_m };
         }
         // Depth edges: the neighbour with the larger finite jump (the left one on a tie).
-        let mixed = noise.mixed_pixel;
-        if let Some(mp) = &mixed {
+        if let Some(mp) = &noise.mixed_pixel {
             // Padded with "no return" at both ends, so the loop has no edge cases (vectorises).
+            let padded = &mut s.padded;
             padded.clear();
             padded.push(f64::INFINITY);
             padded.extend_from_slice(range);
@@ -263,47 +339,122 @@ impl Lidar {
                 *o_i = if r.is_finite() & (j > mp.min_jump_m) { o } else { f64::NAN };
             }
         }
-        let dropout = noise.dropout;
-        if let Some(d) = &dropout {
-            for ((p, k), h) in p_surface.iter_mut().zip(k_dark.iter_mut()).zip(hits) {
-                let resp = self.response(h.material);
-                *p = d.scale * resp.dropout(h.incidence_cos as f64);
-                *k = d.dark_range_gain * (1.0 - resp.reflectivity);
+        if let Some(d) = &noise.dropout {
+            if self.integer_exponents {
+                // Each beam's material gathered, then one loop with no branch and no lookup (it
+                // vectorises).
+                let (base, grazing, bits) = (&mut s.base, &mut s.grazing, &mut s.exponent_bits);
+                base.resize(n, 0.0);
+                grazing.resize(n, 0.0);
+                bits.resize(n, 0);
+                let gathered = base.iter_mut().zip(grazing.iter_mut()).zip(bits.iter_mut());
+                for (((x, k), ((b, g), e)), h) in
+                    p_surface.iter_mut().zip(k_dark.iter_mut()).zip(gathered).zip(hits)
+                {
+                    let resp = self.response(h.material);
+                    (*b, *g, *e) = (resp.base, resp.grazing, resp.exponent_bits);
+                    *x = 1.0 - (h.incidence_cos as f64).clamp(0.0, 1.0);
+                    *k = d.dark_range_gain * (1.0 - resp.reflectivity);
+                }
+                for (((p, &b), &g), &e) in
+                    p_surface.iter_mut().zip(&base[..n]).zip(&grazing[..n]).zip(&bits[..n])
+                {
+                    *p = d.scale * (b + g * powi_unrolled(*p, e)).clamp(0.0, 1.0);
+                }
+            } else {
+                for ((p, k), h) in p_surface.iter_mut().zip(k_dark.iter_mut()).zip(hits) {
+                    let resp = self.response(h.material);
+                    *p = d.scale * resp.dropout(h.incidence_cos as f64);
+                    *k = d.dark_range_gain * (1.0 - resp.reflectivity);
+                }
             }
         }
-        // The draws, in beam order.
+    }
+
+    /// The draws, in beam order: mixes `range` where it mixes and writes each `reading` before
+    /// quantisation and limits. One loop per combination of terms, so no loop tests a term
+    /// that is off.
+    fn draws(&self, seed: u64, s: &mut NoiseScratch) {
+        let noise = &self.cfg.noise;
+        match (noise.mixed_pixel.is_some(), noise.dropout.is_some(), noise.range_sigma.is_some()) {
+            (false, false, false) => self.draw_loop::<false, false, false>(seed, s),
+            (false, false, true) => self.draw_loop::<false, false, true>(seed, s),
+            (false, true, false) => self.draw_loop::<false, true, false>(seed, s),
+            (false, true, true) => self.draw_loop::<false, true, true>(seed, s),
+            (true, false, false) => self.draw_loop::<true, false, false>(seed, s),
+            (true, false, true) => self.draw_loop::<true, false, true>(seed, s),
+            (true, true, false) => self.draw_loop::<true, true, false>(seed, s),
+            (true, true, true) => self.draw_loop::<true, true, true>(seed, s),
+        }
+    }
+
+    /// [`Lidar::draws`] with mixed pixels, dropouts and range noise on or off (`MIX`, `DROP`,
+    /// `SIGMA`: each must match the config).
+    #[inline(always)]
+    fn draw_loop<const MIX: bool, const DROP: bool, const SIGMA: bool>(
+        &self,
+        seed: u64,
+        s: &mut NoiseScratch,
+    ) {
+        let c = &self.cfg;
+        let noise = &c.noise;
+        let mut nr = NoiseRng::from_seed(seed);
+        let NoiseScratch { range, reading, other, p_surface, k_dark, .. } = s;
+        let n = range.len();
+        let (range, reading) = (&mut range[..n], &mut reading[..n]);
+        let (other, p_surface, k_dark) = (&other[..n], &p_surface[..n], &k_dark[..n]);
         let inv_rmax2 = 1.0 / (c.range_max_m * c.range_max_m);
+        let mix_probability = noise.mixed_pixel.map_or(0.0, |m| m.probability);
+        let nan_fraction = noise.dropout.map_or(0.0, |d| d.nan_fraction);
+        let sigma = noise.range_sigma.unwrap_or(RangeSigma {
+            near_sigma_m: 0.0,
+            near_limit_m: 0.0,
+            far_sigma_m: 0.0,
+            far_sigma_fraction: 0.0,
+        });
         for i in 0..n {
             let mut r = range[i];
             if !r.is_finite() {
                 reading[i] = f64::INFINITY;
                 continue;
             }
-            if let Some(mp) = &mixed {
+            if MIX {
                 let o = other[i];
-                if !o.is_nan() && nr.uniform() < mp.probability {
+                if !o.is_nan() && nr.uniform() < mix_probability {
                     r += nr.uniform() * (o - r);
                     range[i] = r;
                 }
             }
             let mut value = r;
-            if let Some(d) = &dropout {
+            if DROP {
                 let p = p_surface[i] + k_dark[i] * r * r * inv_rmax2;
                 if nr.uniform() < p {
-                    let nan = d.nan_fraction > 0.0 && nr.uniform() < d.nan_fraction;
+                    let nan = nan_fraction > 0.0 && nr.uniform() < nan_fraction;
                     value = if nan { f64::NAN } else { f64::INFINITY };
                 }
             }
-            if value.is_finite()
-                && let Some(s) = &noise.range_sigma
-            {
+            if SIGMA && value.is_finite() {
                 let z: f64 = StandardNormal.sample(&mut nr);
-                value += s.sigma_m(r) * z;
+                value += sigma.sigma_m(r) * z;
             }
             reading[i] = value;
         }
-        // Quantisation and REP-117 limits (non-finite readings pass through unchanged).
-        let q = if noise.quantise && c.quantisation_m > 0.0 { c.quantisation_m } else { 0.0 };
+    }
+
+    /// The last array pass: quantisation, REP-117 limits (non-finite readings pass through
+    /// unchanged) and intensities.
+    #[inline(always)]
+    fn readings(
+        &self,
+        hits: &[CastHit],
+        s: &NoiseScratch,
+        ranges: &mut Vec<f32>,
+        intensities: &mut Vec<f32>,
+    ) {
+        let c = &self.cfg;
+        let n = hits.len();
+        let (range, reading) = (&s.range[..n], &s.reading[..n]);
+        let q = if c.noise.quantise && c.quantisation_m > 0.0 { c.quantisation_m } else { 0.0 };
         let inv_q = if q > 0.0 { 1.0 / q } else { 0.0 };
         let (range_min, range_max) = (c.range_min_m, c.range_max_m);
         ranges.clear();
@@ -331,7 +482,8 @@ impl Lidar {
     /// The noise response of material `id` ([`Material::neutral`]'s beyond the table).
     #[inline]
     fn response(&self, id: crate::plane::MaterialId) -> &Response {
-        self.responses.get(id as usize).unwrap_or(&self.fallback)
+        // Never empty: the neutral response is last.
+        &self.responses[(id as usize).min(self.responses.len() - 1)]
     }
 }
 
