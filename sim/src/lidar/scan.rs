@@ -254,7 +254,8 @@ impl Lidar {
     /// The array passes are compiled for AVX2 where the CPU has it (no FMA: every operation
     /// rounds as in the SSE2 build, so the bits are the same). The draw loop is not: there
     /// LLVM packs the generator's four state words into one vector register and unpacks them
-    /// for every draw, which made the whole model about 1.9× slower.
+    /// for every draw (compiled so, the model took 1.9× as long with every term off and about
+    /// 1.1× with every term on).
     pub fn measure_with<R: Rng + ?Sized>(
         &self,
         hits: &[CastHit],
