@@ -22,11 +22,20 @@ fn dense_chunk(n: usize) -> usize {
     n.div_ceil(rayon::current_num_threads().max(1)).max(1)
 }
 
+/// Weight bytes of one pass of a batched dense layer over its taps: a quarter of a core's L2
+/// cache (1 MiB on the Zen 5 here), so every block of images finds the pass's weights there
+/// instead of streaming them from L3 or memory again. The Table 5.3 head's 9 MB of weights
+/// then take 36 passes; interleaved in one process, 56 images took 2.7-3.0 ms instead of
+/// 3.4-4.2 ms (medians of 6 rounds; bits identical, asserted), and pass sizes from 32 KiB to
+/// 512 KiB were within noise of each other.
+const DENSE_PASS_BYTES: usize = 256 * 1024;
+
 /// A fully connected layer over a batch as one output row whose slots are the images: each
 /// weight block is then loaded once per register block of images instead of once per image
 /// (the Table 5.3 head streams 9 MB of weights an image). Slot `q` of tap `t` reads pixel `t` of
 /// image `q`, taps in the per-image order, so every output has the bits of
-/// [`conv_forward_image`]'s.
+/// [`conv_forward_image`]'s. The taps run in passes of [`DENSE_PASS_BYTES`] of weights, each
+/// resuming the sums of the one before ([`RowOut::resume`]), which leaves the bits unchanged.
 #[allow(clippy::too_many_arguments)]
 fn dense_forward_batch(
     isa: Isa,
@@ -53,16 +62,24 @@ fn dense_forward_batch(
                 w: &kernel[t * kmat..][..kmat],
             })
             .collect();
-        let o = RowOut {
-            cout: s.cout,
-            nq: m,
-            ostride: 1,
-            ophase: 0,
-            bias: Some(bias),
-            relu: s.relu,
-            accumulate: false,
-        };
-        conv_row(isa, &taps, &o, y);
+        // Passes over consecutive taps, each resuming the sums of the one before; the bias and
+        // ReLU come with the last.
+        let per_pass = (DENSE_PASS_BYTES / (kmat * size_of::<f32>())).max(1);
+        let passes = taps.len().div_ceil(per_pass);
+        for (k, pass) in taps.chunks(per_pass).enumerate() {
+            let last = k + 1 == passes;
+            let o = RowOut {
+                cout: s.cout,
+                nq: m,
+                ostride: 1,
+                ophase: 0,
+                bias: last.then_some(bias),
+                relu: s.relu && last,
+                accumulate: false,
+                resume: k > 0,
+            };
+            conv_row(isa, pass, &o, y);
+        }
     });
 }
 
@@ -101,6 +118,7 @@ fn dense_input_grad_batch(
                     bias: None,
                     relu: false,
                     accumulate: false,
+                    resume: false,
                 };
                 conv_row(isa, &[tap], &o, gi);
             }
@@ -323,6 +341,7 @@ pub(crate) fn conv_forward_span<'a>(
         bias: Some(bias),
         relu: s.relu,
         accumulate: false,
+        resume: false,
     };
     let row_len_in = g.w * s.cin;
     let kmat = s.cin * s.cout;
@@ -442,8 +461,16 @@ pub(crate) fn conv_input_grad_general(
     par: bool,
 ) {
     let (pt, pl) = s.pads();
-    let o =
-        RowOut { cout: s.cin, nq: g.w, ostride: 1, ophase: 0, bias: None, relu: false, accumulate };
+    let o = RowOut {
+        cout: s.cin,
+        nq: g.w,
+        ostride: 1,
+        ophase: 0,
+        bias: None,
+        relu: false,
+        accumulate,
+        resume: false,
+    };
     let row_len_g = g.wo * s.cout;
     let kmat = s.cin * s.cout;
     for_rows(grad_in, g.w * s.cin, par, |yi, irow, taps| {
@@ -1606,15 +1633,23 @@ mod span_tests {
         assert_eq!(spans, vec![(0, 0), (3, 6), (3, 6), (3, 6), (0, 0), (0, 0)]);
     }
     /// A fully connected layer run with the images as one row's slots: forward and input
-    /// gradient bit-identical to the per-image kernels.
+    /// gradient bit-identical to the per-image kernels. The last two cases have more weights
+    /// than one pass takes ([`DENSE_PASS_BYTES`]: 4 and 3 passes, the last one short).
     #[test]
     fn batched_dense_layers_match_per_image_bits() {
         let isa = Isa::detect();
-        for (ci, &(n, h, w, cin, cout, relu)) in
-            [(13, 5, 4, 6, 17, true), (1, 3, 3, 2, 2, false), (30, 1, 1, 40, 64, true)]
-                .iter()
-                .enumerate()
+        for (ci, &(n, h, w, cin, cout, relu)) in [
+            (13, 5, 4, 6, 17, true),
+            (1, 3, 3, 2, 2, false),
+            (30, 1, 1, 40, 64, true),
+            (7, 12, 12, 40, 40, true),
+            (5, 16, 9, 30, 33, false),
+        ]
+        .iter()
+        .enumerate()
         {
+            let weight_bytes = h * w * cin * cout * size_of::<f32>();
+            assert_eq!(weight_bytes > DENSE_PASS_BYTES, ci >= 3, "case {ci}");
             let s = Conv2dSpec { kh: h, kw: w, cin, cout, padding: Padding::Valid, relu };
             let seed = 500 + 10 * ci as u64;
             let x = Nhwc::from_vec(n, h, w, cin, rand_vec(n * h * w * cin, seed));

@@ -52,6 +52,10 @@ pub(crate) struct RowOut<'a> {
     pub relu: bool,
     /// Add to the values already in the output instead of overwriting them.
     pub accumulate: bool,
+    /// Start each sum from the value already in the output (a sum over earlier taps that
+    /// stopped short of the bias, `accumulate` and ReLU) instead of `+0`: the taps of one
+    /// output split into consecutive calls give the bits of one call over all of them.
+    pub resume: bool,
 }
 
 /// Whether every slot of `q0..q0 + p` reads inside every tap's row.
@@ -94,17 +98,19 @@ unsafe fn channels<V: Vf, const NV: usize, const TAIL: bool>(
 /// # Safety
 /// Must run inside code compiled for `V`'s instruction set; `o0 + block_channels <= ldw`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 unsafe fn block<V: Vf, const P: usize, const NV: usize, const CHECKED: bool, const TAIL: bool>(
     taps: &[Tap],
     ldw: usize,
     q0: usize,
     o0: usize,
     last: usize,
+    init: [[V; NV]; P],
 ) -> [[V; NV]; P] {
     // SAFETY: `V` matches the compiled instruction set (caller); reads are bounds-checked
     // below (asserts, or the per-slot test in the checked variant).
     unsafe {
-        let mut acc = [[V::zero(); NV]; P];
+        let mut acc = init;
         let cb = block_channels::<V, NV, TAIL>(last);
         for t in taps {
             assert!(t.cj == 0 || (t.cj - 1) * ldw + o0 + cb <= t.w.len());
@@ -198,6 +204,7 @@ const STAGE: usize = 4096;
 /// # Safety
 /// As [`block`]; every tap has `P * cj <= STAGE`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 unsafe fn block_staged<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
     taps: &[Tap],
     ldw: usize,
@@ -205,12 +212,13 @@ unsafe fn block_staged<V: Vf, const P: usize, const NV: usize, const TAIL: bool>
     nq: usize,
     o0: usize,
     last: usize,
+    init: [[V; NV]; P],
 ) -> [[V; NV]; P] {
     let mut stage = [std::mem::MaybeUninit::<f32>::uninit(); STAGE];
     // SAFETY: `V` matches the compiled instruction set (caller); the stage is fully written
     // (P * cj floats) before the inner loop reads it, and the weight bound is asserted.
     unsafe {
-        let mut acc = [[V::zero(); NV]; P];
+        let mut acc = init;
         let cb = block_channels::<V, NV, TAIL>(last);
         for t in taps {
             assert!(P * t.cj <= STAGE);
@@ -327,6 +335,39 @@ unsafe fn store<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
     }
 }
 
+/// The accumulators a block of slots `q0 ..` starts from: `+0`, or with [`RowOut::resume`] the
+/// partial sums already in `out` for its first `valid` slots (`+0` for the rest). A partial sum
+/// began at `+0`, so it is never `-0` either, which [`block_staged`] relies on.
+///
+/// # Safety
+/// As [`block`].
+#[inline(always)]
+unsafe fn start<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
+    o: &RowOut,
+    out: &[f32],
+    q0: usize,
+    valid: usize,
+    o0: usize,
+    last: usize,
+) -> [[V; NV]; P] {
+    // SAFETY: `V` matches the compiled instruction set (caller); reads bounds-asserted.
+    unsafe {
+        let mut acc = [[V::zero(); NV]; P];
+        if o.resume {
+            let cb = block_channels::<V, NV, TAIL>(last);
+            for (p, accp) in acc.iter_mut().enumerate().take(valid) {
+                let at = ((q0 + p) * o.ostride + o.ophase) * o.cout + o0;
+                assert!(at + cb <= out.len());
+                let src = out.as_ptr().add(at);
+                for (v, a) in accp.iter_mut().enumerate() {
+                    *a = channels::<V, NV, TAIL>(src.add(v * V::LANES), v, last);
+                }
+            }
+        }
+        acc
+    }
+}
+
 /// The block of slots `q0 .. q0 + P` (all inside the row): unchecked if every input lies
 /// inside the taps' rows, else staged (or bounds-checked where a tap is too wide to stage).
 /// A function, not a closure: closures do not inherit the caller's target features.
@@ -334,6 +375,7 @@ unsafe fn store<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
 /// # Safety
 /// As [`block`].
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 unsafe fn full_block<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
     taps: &[Tap],
     o: &RowOut,
@@ -341,15 +383,17 @@ unsafe fn full_block<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
     o0: usize,
     last: usize,
     stageable: bool,
+    out: &[f32],
 ) -> [[V; NV]; P] {
     // SAFETY: forwarded to the caller's guarantee; staging only where every tap fits.
     unsafe {
+        let init = start::<V, P, NV, TAIL>(o, out, q0, P, o0, last);
         if interior(taps, q0, P) {
-            block::<V, P, NV, false, TAIL>(taps, o.cout, q0, o0, last)
+            block::<V, P, NV, false, TAIL>(taps, o.cout, q0, o0, last, init)
         } else if stageable {
-            block_staged::<V, P, NV, TAIL>(taps, o.cout, q0, o.nq, o0, last)
+            block_staged::<V, P, NV, TAIL>(taps, o.cout, q0, o.nq, o0, last, init)
         } else {
-            block::<V, P, NV, true, TAIL>(taps, o.cout, q0, o0, last)
+            block::<V, P, NV, true, TAIL>(taps, o.cout, q0, o0, last, init)
         }
     }
 }
@@ -379,7 +423,7 @@ unsafe fn row_cb<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
         let mut q0 = 0;
         while q0 + P <= nq {
             store::<V, P, NV, TAIL>(
-                &full_block::<V, P, NV, TAIL>(taps, o, q0, o0, last, stageable),
+                &full_block::<V, P, NV, TAIL>(taps, o, q0, o0, last, stageable, out),
                 q0,
                 0,
                 P,
@@ -396,7 +440,7 @@ unsafe fn row_cb<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
         if nq >= P {
             let q1 = nq - P;
             store::<V, P, NV, TAIL>(
-                &full_block::<V, P, NV, TAIL>(taps, o, q1, o0, last, stageable),
+                &full_block::<V, P, NV, TAIL>(taps, o, q1, o0, last, stageable, out),
                 q1,
                 q0 - q1,
                 P,
@@ -406,11 +450,13 @@ unsafe fn row_cb<V: Vf, const P: usize, const NV: usize, const TAIL: bool>(
                 out,
             );
         } else if stageable {
-            let acc = block_staged::<V, P, NV, TAIL>(taps, o.cout, q0, nq, o0, last);
+            let init = start::<V, P, NV, TAIL>(o, out, q0, nq - q0, o0, last);
+            let acc = block_staged::<V, P, NV, TAIL>(taps, o.cout, q0, nq, o0, last, init);
             store::<V, P, NV, TAIL>(&acc, q0, 0, nq - q0, o0, last, o, out);
         } else {
             while q0 < nq {
-                let acc = block::<V, 1, NV, true, TAIL>(taps, o.cout, q0, o0, last);
+                let init = start::<V, 1, NV, TAIL>(o, out, q0, 1, o0, last);
+                let acc = block::<V, 1, NV, true, TAIL>(taps, o.cout, q0, o0, last, init);
                 store::<V, 1, NV, TAIL>(&acc, q0, 0, 1, o0, last, o, out);
                 q0 += 1;
             }
@@ -652,7 +698,8 @@ mod tests {
     /// Slot `q`, channel `o` of [`conv_row`] computed one product at a time, taps and input
     /// channels in order, pixels outside a row skipped (no padding products at all).
     fn naive(taps: &[Tap], o: &RowOut, fused: bool, old: &[f32], q: usize, ch: usize) -> f32 {
-        let mut acc = 0.0f32;
+        let at = (q * o.ostride + o.ophase) * o.cout + ch;
+        let mut acc = if o.resume { old[at] } else { 0.0f32 };
         for t in taps {
             let x = (q * t.stride) as isize + t.off;
             if x < 0 || x >= t.w_in as isize {
@@ -722,7 +769,9 @@ mod tests {
                             })
                             .collect();
                         let bias = rand_vec(cout, seed * 10 + 9);
-                        for (relu, accumulate) in [(true, false), (false, true)] {
+                        for (relu, accumulate, resume) in
+                            [(true, false, false), (false, true, false), (true, false, true)]
+                        {
                             let o = RowOut {
                                 cout,
                                 nq,
@@ -731,6 +780,7 @@ mod tests {
                                 bias: Some(&bias),
                                 relu,
                                 accumulate,
+                                resume,
                             };
                             let old = rand_vec((2 * nq + 1) * cout, seed);
                             let mut out = old.clone();

@@ -259,6 +259,7 @@ pub(crate) fn upconv_forward_image(
                 bias: Some(bias),
                 relu: s.relu,
                 accumulate: false,
+                resume: false,
             };
             conv_row(isa, taps, &o, orow);
         }
@@ -292,6 +293,7 @@ pub(crate) fn upconv_input_grad_image(
             bias: None,
             relu: false,
             accumulate: accumulate[1],
+            resume: false,
         };
         let dense = Conv2dSpec::same3x3(s.c_skip, s.cout, false);
         let geom = Geom { h, w, ho: h, wo: w };
@@ -330,6 +332,7 @@ pub(crate) fn upconv_input_grad_image(
             bias: None,
             relu: false,
             accumulate: accumulate[0],
+            resume: false,
         };
         let ki = k as isize;
         for_rows(grad_low, wl * s.c_low, par, |yc, lrow, taps| {
