@@ -93,7 +93,8 @@ unsafe fn channels<V: Vf, const NV: usize, const TAIL: bool>(
 }
 
 /// `P` output slots × `NV` vectors of output channels starting at `o0`, summed over the taps
-/// (the last vector holding `last` channels when `TAIL`, see [`block_channels`]).
+/// from `init` ([`start`]) (the last vector holding `last` channels when `TAIL`, see
+/// [`block_channels`]).
 ///
 /// # Safety
 /// Must run inside code compiled for `V`'s instruction set; `o0 + block_channels <= ldw`.
@@ -197,9 +198,10 @@ const STAGE: usize = 4096;
 /// [`block`] for slots whose input may lie outside a tap's row: each tap's `P` input pixels
 /// are first copied into a contiguous stage, with zeros for pixels outside the row and for
 /// slots at or past `nq`, and the unchecked inner loop runs on the stage. The taps and their
-/// order are those of the unchecked block, and the accumulators start at `+0` and so are never
-/// `-0`: adding the zero pixels' products (`±0` for finite weights) leaves every sum's bits
-/// unchanged, so each slot gets exactly the value the bounds-checked loop gives.
+/// order are those of the unchecked block, and the accumulators start at `+0` or at a resumed
+/// sum that began at `+0` ([`start`]), so they are never `-0`: adding the zero pixels' products
+/// (`±0` for finite weights) leaves every sum's bits unchanged, so each slot gets exactly the
+/// value the bounds-checked loop gives.
 ///
 /// # Safety
 /// As [`block`]; every tap has `P * cj <= STAGE`.
@@ -530,7 +532,7 @@ fn conv_row_generic<const FMA: bool, const WIDE: bool>(taps: &[Tap], o: &RowOut,
 dispatch! {
     /// Computes one output row: for every slot `q` and output channel `o`,
     /// `out[q * ostride + ophase][o] (+)= act(bias[o] + sum_taps sum_j in_t[q * s_t + off_t][j]
-    /// * w_t[j][o])`. Slots are independent, so any split of rows over threads gives identical
+    /// * w_t[j][o])`, the sum starting from the output's value with [`RowOut::resume`]. Slots are independent, so any split of rows over threads gives identical
     /// results.
     pub(crate) fn conv_row(taps: &[Tap], o: &RowOut, out: &mut [f32]) => conv_row_generic
 }
