@@ -36,22 +36,24 @@ impl Response {
         }
     }
 
-    /// Same value as [`Material::dropout_probability`] (bit for bit: [`powi`] is `f64::powi`'s
-    /// algorithm, inlined).
+    /// Same value as [`Material::dropout_probability`] (bit for bit: [`powi_unrolled`] has
+    /// `f64::powi`'s products).
     #[inline]
     fn dropout(&self, incidence_cos: f64) -> f64 {
         let x = 1.0 - incidence_cos.clamp(0.0, 1.0);
         let g = match self.exponent_int {
-            Some(k) => powi(x, k),
+            Some(_) => powi_unrolled(x, self.exponent_bits),
             None => x.powf(self.exponent),
         };
         (self.base + self.grazing * g).clamp(0.0, 1.0)
     }
 }
 
-/// [`powi`] for `k < 32` without its loop's branches: the same products in the same order, and
-/// a product with `1.0` (exact, whatever `r` is) where `powi` skips one. The squarings past
-/// `k`'s top bit never reach `r`. The choice between `x` and `1.0` is a select on the bits.
+/// `x^k` for `k < 32` with the bits of `f64::powi` (compiler-rt's `__powidf2` square-and-multiply
+/// loop), without the call and without the loop's branches: the same products in the same
+/// order, and a product with `1.0` (exact, whatever `r` is) where the loop skips one. The
+/// squarings past `k`'s top bit never reach `r`. The choice between `x` and `1.0` is a select
+/// on the bits.
 #[inline(always)]
 fn powi_unrolled(x: f64, k: u64) -> f64 {
     let (mut r, mut x) = (1.0f64, x);
@@ -61,24 +63,6 @@ fn powi_unrolled(x: f64, k: u64) -> f64 {
         x *= x;
     }
     r
-}
-
-/// `x^k` for `0 <= k` (callers guarantee it), by the square-and-multiply loop of compiler-rt's `__powidf2` (what
-/// `f64::powi` calls here), so the same bits without the call.
-#[inline]
-fn powi(mut x: f64, k: i32) -> f64 {
-    let mut k = k.unsigned_abs();
-    let mut r = 1.0;
-    loop {
-        if k & 1 != 0 {
-            r *= x;
-        }
-        k >>= 1;
-        if k == 0 {
-            return r;
-        }
-        x *= x;
-    }
 }
 
 /// Per-beam scratch of [`Lidar::measure_with`], reused from scan to scan.
