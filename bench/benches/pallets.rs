@@ -4,7 +4,9 @@
 //! and the thesis' Table 5.3 network (2.3 M parameters; seeded weights and non-zero biases:
 //! see [`with_nonzero_biases`]), the classifier stage on one box at both presets' canvases, and whole
 //! frames: a 40-frame `pallet_tracks` path through detector, classifier, tracker and pose (the
-//! thesis: 11-12 s in MATLAB; target 0.2 s). Untrained weights decide arbitrarily, so the path
+//! thesis: 11-12 s in MATLAB; target 0.2 s), frame after frame (`path_40_frames`) and with the
+//! frames detected ahead, shared out among the cores (`path_40_frames_ahead`, as the experiment
+//! runs a recorded path). Untrained weights decide arbitrarily, so the path
 //! benches pass every box NMS keeps to the classifier (threshold 0) and every box it scores to
 //! the tracker: the most work a frame can take.
 
@@ -64,7 +66,17 @@ fn frame(
     scan: &scanbench_types::LaserScan,
 ) -> usize {
     let detections = det.detect(scan);
-    tracker.step(&detections);
+    track(det, tracker, scan, &detections)
+}
+
+/// The rest of a frame once its detections are known: the tracker step and the poses.
+fn track(
+    det: &PalletDetector,
+    tracker: &mut PalletTracker,
+    scan: &scanbench_types::LaserScan,
+    detections: &[scanbench_detectors::pallet::ScoredBox],
+) -> usize {
+    tracker.step(detections);
     let points = window_points(scan, &det.config.image);
     shown_track_poses(&tracker.tracks(), &points, &det.config.image).len()
 }
@@ -131,6 +143,22 @@ pub fn group(c: &mut Criterion) {
                     b.iter(|| {
                         let mut tracker = PalletTracker::new(TrackerConfig::default());
                         scans.iter().map(|s| frame(&det, &mut tracker, black_box(s))).sum::<usize>()
+                    })
+                },
+            );
+            // As the experiment runs a recorded path: the frames detected ahead, shared out
+            // among the cores ([`PalletDetector::detect_frames`]), then tracked in order.
+            g.bench_function(
+                BenchmarkId::new(format!("path_{}_frames_ahead/{name}", scans.len()), pname),
+                |b| {
+                    b.iter(|| {
+                        let mut tracker = PalletTracker::new(TrackerConfig::default());
+                        let per_frame = det.detect_frames(black_box(scans));
+                        scans
+                            .iter()
+                            .zip(per_frame)
+                            .map(|(s, d)| track(&det, &mut tracker, s, &d))
+                            .sum::<usize>()
                     })
                 },
             );

@@ -29,3 +29,30 @@ pub(crate) fn for_each_recording<T: Send>(
     bar.set_position(0);
     (0..n).into_par_iter().map(|i| one(&recipe.scenario(seed, i, overrides)?)).collect()
 }
+
+/// The CPU the run's wall times were measured on, for `timing.json`: the model name, family
+/// and model from `/proc/cpuinfo` (Linux), and which of AVX2 and AVX-512F it has, since the
+/// kernels dispatch on them. Timings from different machines are not comparable.
+pub fn cpu_description() -> String {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |name: &str| {
+        info.lines()
+            .find(|l| l.split(':').next().is_some_and(|k| k.trim() == name))
+            .and_then(|l| l.split_once(':'))
+            .map(|(_, v)| v.trim().to_string())
+    };
+    let model = field("model name").unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let family = match (field("cpu family"), field("model")) {
+        (Some(f), Some(m)) => format!(" (family {f}, model {m})"),
+        _ => String::new(),
+    };
+    #[cfg(target_arch = "x86_64")]
+    let features = format!(
+        ", avx2 {}, avx512f {}",
+        std::arch::is_x86_feature_detected!("avx2"),
+        std::arch::is_x86_feature_detected!("avx512f")
+    );
+    #[cfg(not(target_arch = "x86_64"))]
+    let features = String::new();
+    format!("{model}{family}{features}")
+}

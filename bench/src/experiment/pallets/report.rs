@@ -58,8 +58,10 @@ pub fn write(i: &Inputs) -> anyhow::Result<()> {
     write_atomic(&out.join("tracking_pallets.csv"), &csv_of(&i.tracking.pallets)?)?;
     write_atomic(&out.join("track_points.csv"), &csv_of(&i.tracking.points)?)?;
     let timing = serde_json::json!({
+        "cpu": crate::experiment::cpu_description(),
         "threads": rayon::current_num_threads(),
         "wall_s": i.wall_s,
+        "frames": "each path's frames detected ahead, shared out among the threads, then tracked in order",
         "seconds_per_path": i.tracking.seconds_per_path,
     });
     write_atomic(&out.join("timing.json"), serde_json::to_string_pretty(&timing)?.as_bytes())?;

@@ -7,6 +7,7 @@ use scanbench_detectors::pallet::{
     PalletDetector, PalletPose, PalletTracker, TrackState, TrackerConfig, shown_track_poses,
     window_points,
 };
+use scanbench_types::LaserScan;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::Instant;
@@ -149,10 +150,12 @@ pub fn run_tracking(
                 )
             })
             .collect();
-        for (fi, frame) in rec.frames.iter().enumerate() {
+        // Robot side: the scans only. The path is recorded, so its frames are detected ahead,
+        // shared out among the cores, and tracked in order.
+        let scans: Vec<&LaserScan> = rec.frames.iter().map(|f| &f.scan).collect();
+        let per_frame = det.detect_frames(&scans);
+        for ((fi, frame), detections) in rec.frames.iter().enumerate().zip(per_frame) {
             let mut followed_now: BTreeSet<u32> = BTreeSet::new();
-            // Robot side: the scan only.
-            let detections = det.detect(&frame.scan);
             let ev = tracker.step(&detections);
             created.extend(ev.created);
             deleted.extend(ev.deleted);

@@ -373,6 +373,7 @@ fn write_timing(dir: &Path, cnns: &[&TrainedCnn], wall_s: f64) -> anyhow::Result
         "wall_s": wall_s,
         "train_s": train,
         "threads": rayon::current_num_threads(),
+        "cpu": crate::experiment::cpu_description(),
     });
     write_atomic(&dir.join("timing.json"), serde_json::to_string_pretty(&timing)?.as_bytes())
 }
