@@ -56,3 +56,22 @@ pub fn cpu_description() -> String {
     let features = String::new();
     format!("{model}{family}{features}")
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn cpu_description_names_the_model_and_the_dispatched_features() {
+        let d = super::cpu_description();
+        assert!(!d.trim().is_empty());
+        #[cfg(target_arch = "x86_64")]
+        {
+            let avx2 = std::arch::is_x86_feature_detected!("avx2");
+            assert!(d.contains(&format!("avx2 {avx2},")), "{d}");
+            assert!(d.ends_with("true") || d.ends_with("false"), "{d}");
+        }
+        #[cfg(target_os = "linux")]
+        if std::fs::read_to_string("/proc/cpuinfo").is_ok_and(|i| i.contains("cpu family")) {
+            assert!(d.contains(" (family "), "{d}");
+        }
+    }
+}

@@ -128,7 +128,7 @@ impl PalletDetector {
     /// so they are shared out among the current rayon pool's threads, a frame at a time (its
     /// layers split the frame's batch further only when a thread is idle). Use it where the
     /// frames are known ahead, as in a recorded path: a frame's layers are too small to keep
-    /// two threads busy, and on two cores (a Zen 1 EPYC) a 40-frame path took 0.7 to 0.9 times
+    /// two threads busy, and on two cores (a Zen 1 EPYC) a 40-frame path took 0.6 to 0.9 times
     /// as long as with the frames detected one after the other, each split across both cores
     /// (criterion group `pallets`, `path_40_frames_ahead` against `path_40_frames`). The
     /// result is the same as `scans.iter().map(|s| self.detect(s))`, whatever the thread count.
