@@ -197,15 +197,20 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_classifier_stage_keeps_the_boxes_it_calls_pallets() {
-        let config = DetectorConfig {
+    /// The thesis image with 16-pixel patches and no score threshold (every box scored).
+    fn small_config() -> DetectorConfig {
+        DetectorConfig {
             image: ImageConfig::thesis(),
             proposals: ProposalConfig::default(),
             patch: 16,
             score_threshold: 0.0,
             nms_overlap: 0.3,
-        };
+        }
+    }
+
+    #[test]
+    fn the_classifier_stage_keeps_the_boxes_it_calls_pallets() {
+        let config = small_config();
         let net = Sequential::new(patch_net_config(16, 2, 4), 1).unwrap();
         let alone = PalletDetector { net, config, classifier: None };
         let scan = wall_scan();
@@ -237,13 +242,7 @@ mod tests {
 
     #[test]
     fn detect_frames_matches_frame_by_frame_on_any_thread_count() {
-        let config = DetectorConfig {
-            image: ImageConfig::thesis(),
-            proposals: ProposalConfig::default(),
-            patch: 16,
-            score_threshold: 0.0,
-            nms_overlap: 0.3,
-        };
+        let config = small_config();
         let classifier = Some(PalletClassifier {
             net: Sequential::new(classifier_config(32, 5, 2, 5), 2).unwrap(),
             canvas: 32,
