@@ -487,12 +487,31 @@ pub(crate) fn wide_channel_block(remaining: usize) -> usize {
     }
 }
 
+/// The channel block of the AVX2 kernels (16 vector registers): as [`channel_block`], but 40
+/// and 24 channels run in one pass, as five vectors of two slots or three of four. The
+/// 40-channel patch layers were a 32-channel pass of 3-slot blocks and an 8-channel one of
+/// 12-slot blocks, which on the short runs of a sparse layer mostly computed padding slots.
+/// (Passes with a masked last vector, as on AVX-512, were tried for the other remainders with
+/// AVX's masked loads and stores: the classifier's 25-channel layer and 2-unit head took
+/// 1.1-1.5 times as long on a Zen 1.)
+#[inline(always)]
+pub(crate) fn avx2_channel_block(remaining: usize) -> usize {
+    match remaining {
+        40 | 24 => remaining,
+        r => channel_block(r),
+    }
+}
+
 #[inline(always)]
 fn conv_row_generic<const FMA: bool, const WIDE: bool>(taps: &[Tap], o: &RowOut, out: &mut [f32]) {
     let mut o0 = 0;
     while o0 < o.cout {
         let r = o.cout - o0;
-        let cb = if FMA && WIDE { wide_channel_block(r) } else { channel_block(r) };
+        let cb = match (FMA, WIDE) {
+            (true, true) => wide_channel_block(r),
+            (true, false) => avx2_channel_block(r),
+            _ => channel_block(r),
+        };
         // SAFETY: the dispatcher compiled this instance for AVX-512 (FMA && WIDE), AVX2+FMA
         // (FMA) or the baseline (neither), and only the matching vector types are used.
         unsafe {
@@ -505,7 +524,9 @@ fn conv_row_generic<const FMA: bool, const WIDE: bool>(taps: &[Tap], o: &RowOut,
                 (8, true, true) => row_cb::<Y8, 16, 1, false>(taps, o, o0, 8, out),
                 (4, true, true) => row_cb::<X4, 16, 1, false>(taps, o, o0, 4, out),
                 (2..=15, true, true) => row_cb::<Z16, 8, 1, true>(taps, o, o0, cb, out),
+                (40, true, false) => row_cb::<Y8, 2, 5, false>(taps, o, o0, 8, out),
                 (32, true, false) => row_cb::<Y8, 3, 4, false>(taps, o, o0, 8, out),
+                (24, true, false) => row_cb::<Y8, 4, 3, false>(taps, o, o0, 8, out),
                 (16, true, false) => row_cb::<Y8, 6, 2, false>(taps, o, o0, 8, out),
                 (8, true, false) => row_cb::<Y8, 12, 1, false>(taps, o, o0, 8, out),
                 (4, true, false) => row_cb::<X4, 12, 1, false>(taps, o, o0, 4, out),
@@ -732,7 +753,8 @@ mod tests {
         for isa in [Isa::Avx512, Isa::Avx2, Isa::Scalar] {
             let fused = isa.supported() != Isa::Scalar;
             // With AVX-512, 40, 47, 33, 25, 17, 13, 9 and 2 channels (and 50's last 18) run
-            // with a masked last vector.
+            // with a masked last vector; with AVX2, 40 and 24 as one pass of five or three
+            // vectors.
             let shapes = [
                 (8, 1),
                 (8, 8),
@@ -750,6 +772,10 @@ mod tests {
                 (9, 8),
                 (2, 8),
                 (50, 3),
+                (24, 4),
+                (20, 3),
+                (38, 2),
+                (6, 5),
             ];
             for (cout, cj) in shapes {
                 for nq in [1, 3, 7, 12, 13, 16, 17, 25, 40] {
