@@ -492,8 +492,8 @@ pub(crate) fn wide_channel_block(remaining: usize) -> usize {
 /// 40-channel patch layers were a 32-channel pass of 3-slot blocks and an 8-channel one of
 /// 12-slot blocks, which on the short runs of a sparse layer mostly computed padding slots.
 /// (Passes with a masked last vector, as on AVX-512, were tried for the other remainders with
-/// AVX's masked loads and stores: the classifier's 25-channel layer and 2-unit head took
-/// 1.1-1.5 times as long on a Zen 1.)
+/// AVX's masked loads and stores: the classifier, with its 25-channel layer and 2-unit head,
+/// took 1.06-1.52 times as long on a Zen 1, medians of 5 interleaved rounds.)
 #[inline(always)]
 pub(crate) fn avx2_channel_block(remaining: usize) -> usize {
     match remaining {
