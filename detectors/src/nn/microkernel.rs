@@ -488,16 +488,17 @@ pub(crate) fn wide_channel_block(remaining: usize) -> usize {
 }
 
 /// The channel block of the AVX2 kernels (16 vector registers): as [`channel_block`], but 40
-/// and 24 channels run in one pass, as five vectors of two slots or three of four. The
-/// 40-channel patch layers were a 32-channel pass of 3-slot blocks and an 8-channel one of
-/// 12-slot blocks, which on the short runs of a sparse layer mostly computed padding slots.
+/// channels run in one pass, as five vectors of two slots. The 40-channel patch layers were a
+/// 32-channel pass of 3-slot blocks and an 8-channel one of 12-slot blocks, which on the
+/// short runs of a sparse layer mostly computed padding slots. (A 24-channel arm, three vectors
+/// of four slots, served no layer of the project's nets and was dropped.)
 /// (Passes with a masked last vector, as on AVX-512, were tried for the other remainders with
 /// AVX's masked loads and stores: the classifier, with its 25-channel layer and 2-unit head,
 /// took 1.06-1.52 times as long on a Zen 1, medians of 5 interleaved rounds.)
 #[inline(always)]
 pub(crate) fn avx2_channel_block(remaining: usize) -> usize {
     match remaining {
-        40 | 24 => remaining,
+        40 => remaining,
         r => channel_block(r),
     }
 }
@@ -526,7 +527,6 @@ fn conv_row_generic<const FMA: bool, const WIDE: bool>(taps: &[Tap], o: &RowOut,
                 (2..=15, true, true) => row_cb::<Z16, 8, 1, true>(taps, o, o0, cb, out),
                 (40, true, false) => row_cb::<Y8, 2, 5, false>(taps, o, o0, 8, out),
                 (32, true, false) => row_cb::<Y8, 3, 4, false>(taps, o, o0, 8, out),
-                (24, true, false) => row_cb::<Y8, 4, 3, false>(taps, o, o0, 8, out),
                 (16, true, false) => row_cb::<Y8, 6, 2, false>(taps, o, o0, 8, out),
                 (8, true, false) => row_cb::<Y8, 12, 1, false>(taps, o, o0, 8, out),
                 (4, true, false) => row_cb::<X4, 12, 1, false>(taps, o, o0, 4, out),
@@ -753,8 +753,8 @@ mod tests {
         for isa in [Isa::Avx512, Isa::Avx2, Isa::Scalar] {
             let fused = isa.supported() != Isa::Scalar;
             // With AVX-512, 40, 47, 33, 25, 17, 13, 9 and 2 channels (and 50's last 18) run
-            // with a masked last vector; with AVX2, 40 and 24 as one pass of five or three
-            // vectors.
+            // with a masked last vector; with AVX2, 40 as one pass of five vectors (24 as a
+            // 16-channel pass and an 8-channel one).
             let shapes = [
                 (8, 1),
                 (8, 8),
