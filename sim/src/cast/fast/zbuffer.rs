@@ -128,7 +128,7 @@ fn resolve_generic(
     let mut start = 0;
     while start < n {
         let owner = owners[start];
-        let len = owners[start..].iter().position(|&o| o != owner).unwrap_or(n - start);
+        let len = run_len(&owners[start..], owner);
         let run = start..start + len;
         start += len;
         let Some(winner) = job.frame.resolve(owner, job.segments, job.sin_cos) else {
@@ -137,35 +137,34 @@ fn resolve_generic(
         };
         let (cos, sin) = (&job.beams.cos64[run.clone()], &job.beams.sin64[run.clone()]);
         let (r, inc) = (&mut range[run.clone()], &mut incidence[run.clone()]);
-        let template = match winner {
+        // Each loop also counts, branch-free, the ranges outside (0, max]: nearly every winner
+        // is inside, so hits are written unconditionally and only a rare run is patched.
+        // All ones where a range is outside (0, max] (an integer lane mask, so it vectorises).
+        let outside = |x: f64| !(lane_mask(x > 0.0) & lane_mask(x <= max_range_m));
+        let (template, any_outside) = match winner {
             Resolve::Segment { num, ex, ey, inv_len, template } => {
-                for j in 0..len {
-                    let den = cos[j] * ey - sin[j] * ex;
-                    r[j] = num / den;
-                    inc[j] = (den.abs() * inv_len).min(1.0) as f32;
-                }
-                template
+                let beam = |c: f64, s: f64| {
+                    let den = c * ey - s * ex;
+                    (num / den, (den.abs() * inv_len).min(1.0) as f32)
+                };
+                (template, per_beam(cos, sin, r, inc, beam, outside))
             }
             Resolve::Disc { cx, cy, r: radius, inv_r, template } => {
-                for j in 0..len {
-                    let proj = cos[j] * cx + sin[j] * cy;
-                    let perp = (cos[j] * cy - sin[j] * cx).abs();
+                let beam = |c: f64, s: f64| {
+                    let proj = c * cx + s * cy;
+                    let perp = (c * cy - s * cx).abs();
                     let h = ((radius - perp) * (radius + perp)).max(0.0).sqrt();
                     let near = proj - h;
-                    r[j] = if near > 0.0 { near } else { proj + h };
-                    inc[j] = (h * inv_r).min(1.0) as f32;
-                }
-                template
+                    (if near > 0.0 { near } else { proj + h }, (h * inv_r).min(1.0) as f32)
+                };
+                (template, per_beam(cos, sin, r, inc, beam, outside))
             }
         };
-        // Nearly every winner is within (0, max]: write hits unconditionally, then patch the
-        // rest (counted branch-free, so the common case has no per-beam branch).
         let out = &mut out[run];
         for ((hit, &range_m), &incidence_cos) in out.iter_mut().zip(&*r).zip(&*inc) {
             *hit = CastHit { range_m, incidence_cos, ..template };
         }
-        let inside = r.iter().fold(0, |k, &x| k + usize::from((x > 0.0) & (x <= max_range_m)));
-        if inside < len {
+        if any_outside {
             for (hit, &range_m) in out.iter_mut().zip(&*r) {
                 if !(range_m > 0.0 && range_m <= max_range_m) {
                     *hit = CastHit::NONE;
@@ -173,4 +172,65 @@ fn resolve_generic(
             }
         }
     }
+}
+
+/// How many leading entries of `owners` equal `owner` (at least one: `owners[0]` is `owner`).
+/// Tests eight at a time (an or of xors: one vector compare), so the common long run costs a
+/// few instructions per chunk instead of a compare and branch per beam.
+#[inline(always)]
+fn run_len(owners: &[u32], owner: u32) -> usize {
+    let mut len = 0;
+    for chunk in owners.chunks(CHUNK) {
+        let differ = chunk.iter().fold(0, |m, &o| m | (o ^ owner));
+        if differ != 0 {
+            return len + chunk.iter().position(|&o| o != owner).unwrap_or(0);
+        }
+        len += chunk.len();
+    }
+    len
+}
+
+/// Lanes of [`per_beam`]'s blocks: one AVX2 vector of f64.
+const LANES: usize = 4;
+
+/// `(r[j], inc[j]) = beam(cos[j], sin[j])` for every beam of a run, in blocks of [`LANES`]
+/// (one vector each) and then one at a time; returns whether `outside` flagged any range. Runs
+/// average about 20 beams, so a plain loop, which LLVM vectorises 16 beams at a time, left
+/// most of them to its scalar remainder.
+#[inline(always)]
+fn per_beam(
+    cos: &[f64],
+    sin: &[f64],
+    r: &mut [f64],
+    inc: &mut [f32],
+    beam: impl Fn(f64, f64) -> (f64, f32),
+    outside: impl Fn(f64) -> u64,
+) -> bool {
+    let len = cos.len().min(sin.len()).min(r.len()).min(inc.len());
+    let blocks = len / LANES * LANES;
+    let mut flags = [0u64; LANES];
+    for o in (0..blocks).step_by(LANES) {
+        let (c, s) = (&cos[o..o + LANES], &sin[o..o + LANES]);
+        let (rb, ib) = (&mut r[o..o + LANES], &mut inc[o..o + LANES]);
+        for j in 0..LANES {
+            let (x, y) = beam(c[j], s[j]);
+            rb[j] = x;
+            ib[j] = y;
+            flags[j] |= outside(x);
+        }
+    }
+    let mut flag = flags.iter().fold(0, |f, &x| f | x);
+    for j in blocks..len {
+        let (x, y) = beam(cos[j], sin[j]);
+        r[j] = x;
+        inc[j] = y;
+        flag |= outside(x);
+    }
+    flag != 0
+}
+
+/// All ones where `b`, else zero.
+#[inline(always)]
+fn lane_mask(b: bool) -> u64 {
+    0u64.wrapping_sub(u64::from(b))
 }
