@@ -246,41 +246,59 @@ impl Frame {
         }
     }
 
+    /// Sensor-frame lanes, distance bounds and resolve data of the discs within range. Written
+    /// in place and compacted (a culled disc's slot is overwritten by the next kept one), not
+    /// pushed: eight pushes per disc cost more than the disc's arithmetic.
     #[inline(always)]
     fn cull_discs(&mut self, discs: &SceneDiscs, pose: Pose2, max_range_m: f64) {
-        self.discs.clear();
-        self.disc_x.clear();
-        self.disc_y.clear();
-        self.disc_r.clear();
-        self.disc_tangent.clear();
-        self.disc_dmin.clear();
-        self.disc_inside.clear();
-        self.disc_resolve.clear();
+        let n = discs.cx.len().min(discs.cy.len()).min(discs.r.len()).min(discs.template.len());
+        let lanes = DiscLanes { cx: 0.0, cy: 0.0, r2: 0.0 };
+        let resolve =
+            Resolve::Disc { cx: 0.0, cy: 0.0, r: 0.0, inv_r: 0.0, template: CastHit::NONE };
+        self.discs.resize(n, lanes);
+        self.disc_inside.resize(n, false);
+        self.disc_resolve.resize(n, resolve);
+        for v in [
+            &mut self.disc_x,
+            &mut self.disc_y,
+            &mut self.disc_r,
+            &mut self.disc_tangent,
+            &mut self.disc_dmin,
+        ] {
+            v.resize(n, 0.0);
+        }
         let (s, c) = pose.yaw_rad.sin_cos();
-        for i in 0..discs.cx.len() {
+        let mut k = 0;
+        for i in 0..n {
             let (dx, dy) = (discs.cx[i] - pose.x_m, discs.cy[i] - pose.y_m);
             let (cx, cy) = (c * dx + s * dy, c * dy - s * dx);
             let r = discs.r[i];
             let dist2 = cx * cx + cy * cy;
             let dist = dist2.sqrt();
             let dmin = dist - r;
-            if dmin.is_nan() || dmin > max_range_m {
-                continue;
-            }
-            self.discs.push(DiscLanes { cx: cx as f32, cy: cy as f32, r2: (r * r) as f32 });
-            self.disc_x.push(cx as f32);
-            self.disc_y.push(cy as f32);
-            self.disc_r.push(r as f32);
-            self.disc_tangent.push((dist2 - r * r).max(0.0).sqrt() as f32);
-            self.disc_dmin.push(dmin.max(0.0) as f32 * DMIN_SHRINK);
-            self.disc_inside.push(dmin <= 0.0);
-            self.disc_resolve.push(Resolve::Disc {
-                cx,
-                cy,
-                r,
-                inv_r: 1.0 / r,
-                template: discs.template[i],
-            });
+            self.discs[k] = DiscLanes { cx: cx as f32, cy: cy as f32, r2: (r * r) as f32 };
+            self.disc_x[k] = cx as f32;
+            self.disc_y[k] = cy as f32;
+            self.disc_r[k] = r as f32;
+            self.disc_tangent[k] = (dist2 - r * r).max(0.0).sqrt() as f32;
+            self.disc_dmin[k] = dmin.max(0.0) as f32 * DMIN_SHRINK;
+            self.disc_inside[k] = dmin <= 0.0;
+            self.disc_resolve[k] =
+                Resolve::Disc { cx, cy, r, inv_r: 1.0 / r, template: discs.template[i] };
+            // Kept unless beyond range (or NaN).
+            k += usize::from(dmin <= max_range_m);
+        }
+        self.discs.truncate(k);
+        self.disc_inside.truncate(k);
+        self.disc_resolve.truncate(k);
+        for v in [
+            &mut self.disc_x,
+            &mut self.disc_y,
+            &mut self.disc_r,
+            &mut self.disc_tangent,
+            &mut self.disc_dmin,
+        ] {
+            v.truncate(k);
         }
     }
 
