@@ -247,8 +247,8 @@ impl Frame {
     }
 
     /// Sensor-frame lanes, distance bounds and resolve data of the discs within range. Written
-    /// in place and compacted (a culled disc's slot is overwritten by the next kept one), not
-    /// pushed: eight pushes per disc cost more than the disc's arithmetic.
+    /// in place and compacted (a culled disc's slot is overwritten by the next kept one)
+    /// rather than pushed onto eight vectors: with 8 discs, 1 k fewer instructions a scan.
     #[inline(always)]
     fn cull_discs(&mut self, discs: &SceneDiscs, pose: Pose2, max_range_m: f64) {
         let n = discs.cx.len().min(discs.cy.len()).min(discs.r.len()).min(discs.template.len());

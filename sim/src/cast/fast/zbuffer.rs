@@ -137,9 +137,9 @@ fn resolve_generic(
         };
         let (cos, sin) = (&job.beams.cos64[run.clone()], &job.beams.sin64[run.clone()]);
         let (r, inc) = (&mut range[run.clone()], &mut incidence[run.clone()]);
-        // Each loop also counts, branch-free, the ranges outside (0, max]: nearly every winner
-        // is inside, so hits are written unconditionally and only a rare run is patched.
-        // All ones where a range is outside (0, max] (an integer lane mask, so it vectorises).
+        // `per_beam` also flags, branch-free, any range outside (0, max] (`outside` is an
+        // integer lane mask, so it vectorises). Nearly every winner is inside, so hits are
+        // written unconditionally and only a rare run is patched.
         let outside = |x: f64| !(lane_mask(x > 0.0) & lane_mask(x <= max_range_m));
         let (template, any_outside) = match winner {
             Resolve::Segment { num, ex, ey, inv_len, template } => {
@@ -175,8 +175,8 @@ fn resolve_generic(
 }
 
 /// How many leading entries of `owners` equal `owner` (at least one: `owners[0]` is `owner`).
-/// Tests eight at a time (an or of xors: one vector compare), so the common long run costs a
-/// few instructions per chunk instead of a compare and branch per beam.
+/// Tests eight at a time (an or of xors, which vectorises), so a long run costs a few
+/// instructions per chunk instead of a compare and branch per beam.
 #[inline(always)]
 fn run_len(owners: &[u32], owner: u32) -> usize {
     let mut len = 0;
@@ -194,9 +194,10 @@ fn run_len(owners: &[u32], owner: u32) -> usize {
 const LANES: usize = 4;
 
 /// `(r[j], inc[j]) = beam(cos[j], sin[j])` for every beam of a run, in blocks of [`LANES`]
-/// (one vector each) and then one at a time; returns whether `outside` flagged any range. Runs
-/// average about 20 beams, so a plain loop, which LLVM vectorises 16 beams at a time, left
-/// most of them to its scalar remainder.
+/// (one vector each) and then one at a time; returns whether `outside` flagged any range. A
+/// URG-04LX scan of the apartment has about 30 runs, 22 beams on average (counted in session
+/// 16), so a plain loop, which LLVM vectorised 16 beams at a time, left most of them to its
+/// scalar remainder.
 #[inline(always)]
 fn per_beam(
     cos: &[f64],
