@@ -12,7 +12,7 @@
 use super::CHUNK;
 use super::atan::atan2_all;
 use super::beams::BeamCache;
-use super::kernel::{DiscLanes, SegmentLanes};
+use super::kernel::{DiscLanes, SegmentLanes, lane_mask};
 use super::{SceneDiscs, SceneSegments};
 use crate::cast::CastHit;
 use scanbench_types::Pose2;
@@ -172,7 +172,6 @@ impl Frame {
         let (ax, ay, by) = (&segs.ax[..n], &segs.ay[..n], &segs.by[..n]);
         let (ex, ey, inv_len2, one_sided) =
             (&segs.ex[..n], &segs.ey[..n], &segs.inv_len2[..n], &segs.one_sided[..n]);
-        let mask = |b: bool| 0u64.wrapping_sub(u64::from(b));
         let mut winding = 0i64;
         for i in 0..n {
             let (dax, day, dby) = (ax[i] - px, ay[i] - py, by[i] - py);
@@ -183,8 +182,10 @@ impl Frame {
             let (qx, qy) = (dax + u * ex[i], day + u * ey[i]);
             cross[i] = c;
             dist2[i] = qx * qx + qy * qy;
-            let up = mask(day <= 0.0) & mask(dby > 0.0) & mask(c > 0.0) & one_sided[i];
-            let down = mask(dby <= 0.0) & mask(day > 0.0) & mask(c < 0.0) & one_sided[i];
+            let up =
+                lane_mask(day <= 0.0) & lane_mask(dby > 0.0) & lane_mask(c > 0.0) & one_sided[i];
+            let down =
+                lane_mask(dby <= 0.0) & lane_mask(day > 0.0) & lane_mask(c < 0.0) & one_sided[i];
             winding += (down as i64) - (up as i64);
         }
         self.keep_segments(segs, max_range_m, false);
@@ -246,6 +247,18 @@ impl Frame {
         }
     }
 
+    /// The visible discs' f32 columns (the `atan2` and distance inputs of [`Frame::schedule`]).
+    #[inline(always)]
+    fn disc_columns(&mut self) -> [&mut Vec<f32>; 5] {
+        [
+            &mut self.disc_x,
+            &mut self.disc_y,
+            &mut self.disc_r,
+            &mut self.disc_tangent,
+            &mut self.disc_dmin,
+        ]
+    }
+
     /// Sensor-frame lanes, distance bounds and resolve data of the discs within range. Written
     /// in place and compacted (a culled disc's slot is overwritten by the next kept one)
     /// rather than pushed onto eight vectors: with 8 discs, 1 k fewer instructions a scan.
@@ -258,13 +271,7 @@ impl Frame {
         self.discs.resize(n, lanes);
         self.disc_inside.resize(n, false);
         self.disc_resolve.resize(n, resolve);
-        for v in [
-            &mut self.disc_x,
-            &mut self.disc_y,
-            &mut self.disc_r,
-            &mut self.disc_tangent,
-            &mut self.disc_dmin,
-        ] {
+        for v in self.disc_columns() {
             v.resize(n, 0.0);
         }
         let (s, c) = pose.yaw_rad.sin_cos();
@@ -291,13 +298,7 @@ impl Frame {
         self.discs.truncate(k);
         self.disc_inside.truncate(k);
         self.disc_resolve.truncate(k);
-        for v in [
-            &mut self.disc_x,
-            &mut self.disc_y,
-            &mut self.disc_r,
-            &mut self.disc_tangent,
-            &mut self.disc_dmin,
-        ] {
+        for v in self.disc_columns() {
             v.truncate(k);
         }
     }

@@ -46,6 +46,12 @@ fn mask(b: bool) -> u32 {
     0u32.wrapping_sub(u32::from(b))
 }
 
+/// All ones where `b`, else zero: the 64-bit lane mask of the f64 passes (culling, final pass).
+#[inline(always)]
+pub(super) fn lane_mask(b: bool) -> u64 {
+    0u64.wrapping_sub(u64::from(b))
+}
+
 /// `a` where `m` is all ones, `b` where it is zero.
 #[inline(always)]
 fn select(m: u32, a: f32, b: f32) -> f32 {

@@ -3,7 +3,7 @@
 
 use super::beams::BeamCache;
 use super::cull::{Frame, Resolve};
-use super::kernel::{Depth, disc_chunk, segment_chunk};
+use super::kernel::{Depth, disc_chunk, lane_mask, segment_chunk};
 use super::{CHUNK, SceneSegments};
 use crate::cast::CastHit;
 use scanbench_types::Pose2;
@@ -228,10 +228,4 @@ fn per_beam(
         flag |= outside(x);
     }
     flag != 0
-}
-
-/// All ones where `b`, else zero.
-#[inline(always)]
-fn lane_mask(b: bool) -> u64 {
-    0u64.wrapping_sub(u64::from(b))
 }
