@@ -8,6 +8,7 @@
 
 use super::CHUNK;
 use super::beams::ChunkDirs;
+use std::sync::atomic::{Ordering, compiler_fence};
 
 /// A segment in the sensor frame, f32, oriented so that `a × b > 0` (`b` counter-clockwise of
 /// `a` as seen from the sensor).
@@ -65,6 +66,7 @@ fn select(m: u32, a: f32, b: f32) -> f32 {
 /// same expression on the same bits, so exactly one of them claims a beam through it.
 #[inline(always)]
 pub(super) fn segment_chunk(dirs: &ChunkDirs, z: &mut Depth, seg: &SegmentLanes, id: u32) -> f32 {
+    let mut new = *z;
     for j in 0..CHUNK {
         let (c, s) = (dirs.cos[j], dirs.sin[j]);
         let side_a = c * seg.ay - s * seg.ax;
@@ -72,10 +74,10 @@ pub(super) fn segment_chunk(dirs: &ChunkDirs, z: &mut Depth, seg: &SegmentLanes,
         let den = c * seg.ey - s * seg.ex;
         let t = seg.num / den;
         let hit = mask(side_a <= 0.0) & mask(side_b > 0.0) & mask(t > 0.0) & mask(t < z.depth[j]);
-        z.depth[j] = select(hit, t, z.depth[j]);
-        z.owner[j] = (id & hit) | (z.owner[j] & !hit);
+        new.depth[j] = select(hit, t, z.depth[j]);
+        new.owner[j] = (id & hit) | (z.owner[j] & !hit);
     }
-    chunk_max(&z.depth)
+    write_back(z, new)
 }
 
 /// Merges disc `disc` (primitive `id`) into one chunk; returns the chunk's new largest depth.
@@ -83,6 +85,7 @@ pub(super) fn segment_chunk(dirs: &ChunkDirs, z: &mut Depth, seg: &SegmentLanes,
 /// Near crossing `proj - h`, or the far one `proj + h` when the sensor is inside the disc.
 #[inline(always)]
 pub(super) fn disc_chunk(dirs: &ChunkDirs, z: &mut Depth, disc: &DiscLanes, id: u32) -> f32 {
+    let mut new = *z;
     for j in 0..CHUNK {
         let (c, s) = (dirs.cos[j], dirs.sin[j]);
         let proj = c * disc.cx + s * disc.cy;
@@ -92,9 +95,24 @@ pub(super) fn disc_chunk(dirs: &ChunkDirs, z: &mut Depth, disc: &DiscLanes, id: 
         let near = proj - h;
         let t = select(mask(near > 0.0), near, proj + h);
         let hit = mask(h2 >= 0.0) & mask(t > 0.0) & mask(t < z.depth[j]);
-        z.depth[j] = select(hit, t, z.depth[j]);
-        z.owner[j] = (id & hit) | (z.owner[j] & !hit);
+        new.depth[j] = select(hit, t, z.depth[j]);
+        new.owner[j] = (id & hit) | (z.owner[j] & !hit);
     }
+    write_back(z, new)
+}
+
+/// Stores a chunk's merged depths and owners over the old ones; returns its largest depth.
+///
+/// The fence (no instruction: it only stops the compiler moving memory accesses across it)
+/// keeps the stores plain. Without it LLVM 22 folds "the new value where `hit`, the loaded old
+/// one elsewhere, stored back" into masked stores in the AVX2 build (`vmaskmovps`,
+/// `vpmaskmovd`): about 14 % of a URG-04LX scan's time on a Zen 3 in `perf` samples; such a
+/// store is microcoded on AMD cores and the next load of the chunk cannot be forwarded from
+/// it.
+#[inline(always)]
+fn write_back(z: &mut Depth, new: Depth) -> f32 {
+    compiler_fence(Ordering::SeqCst);
+    *z = new;
     chunk_max(&z.depth)
 }
 
