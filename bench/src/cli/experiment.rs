@@ -40,7 +40,8 @@ pub struct PalletsArgs {
     /// Seed of the simulated data, the splits and the weights.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Output folder (default `results/pallets/<preset>`).
+    /// Output folder (default `results/pallets/<preset>` in the scanbench checkout holding the
+    /// current directory, else in the one this binary was built from).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Print the preset's configuration (JSON) and exit.
@@ -67,7 +68,8 @@ pub struct PetraBootstrapArgs {
     /// Number of seeds (seed, seed+1, …), each a full run; the report gives mean and spread.
     #[arg(long, default_value_t = 1)]
     pub seeds: u64,
-    /// Output folder (default `results/petra_bootstrap/<preset>`).
+    /// Output folder (default `results/petra_bootstrap/<preset>` in the scanbench checkout
+    /// holding the current directory, else in the one this binary was built from).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Folder with the published PeTra models (default: `$SCANBENCH_PETRA_MODELS`, else
@@ -102,10 +104,25 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     }
 }
 
-/// The checkout's root folder (the workspace this binary was built from).
+/// The checkout's root folder, where outputs go by default: the scanbench checkout that holds
+/// the current directory, else the one this binary was built from. (The build path alone is
+/// not enough: a target folder shared between clones keeps the first clone's path, so a
+/// second clone's runs would write into the first.)
 pub fn workspace_root() -> PathBuf {
-    let bench = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    bench.parent().unwrap_or(bench).to_path_buf()
+    let built = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let built = built.parent().unwrap_or(built).to_path_buf();
+    std::env::current_dir().ok().and_then(|cwd| checkout_holding(&cwd)).unwrap_or(built)
+}
+
+/// The nearest folder at or above `dir` that is a scanbench checkout (its `bench/Cargo.toml`
+/// names the `scanbench` package).
+fn checkout_holding(dir: &std::path::Path) -> Option<PathBuf> {
+    dir.ancestors()
+        .find(|d| {
+            std::fs::read_to_string(d.join("bench/Cargo.toml"))
+                .is_ok_and(|toml| toml.lines().any(|l| l.trim() == "name = \"scanbench\""))
+        })
+        .map(std::path::Path::to_path_buf)
 }
 
 /// The published PeTra models' folder when `--petra-models` is not given:
@@ -214,4 +231,30 @@ fn run_pallets(a: PalletsArgs) -> anyhow::Result<()> {
     );
     println!("report: {}", out.join("report.md").display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::checkout_holding;
+    use std::path::Path;
+
+    #[test]
+    fn outputs_go_to_the_checkout_holding_the_current_directory() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+        assert_eq!(checkout_holding(&root.join("sim/src")).as_deref(), Some(root));
+        assert_eq!(checkout_holding(root).as_deref(), Some(root));
+
+        let tmp = std::env::temp_dir().join(format!("scanbench-root-{}", std::process::id()));
+        let (clone, other) = (tmp.join("clone"), tmp.join("other"));
+        for (dir, name) in [(&clone, "scanbench"), (&other, "something-else")] {
+            std::fs::create_dir_all(dir.join("bench")).unwrap();
+            std::fs::create_dir_all(dir.join("results/deep")).unwrap();
+            let toml = format!("[package]\nname = \"{name}\"\n");
+            std::fs::write(dir.join("bench/Cargo.toml"), toml).unwrap();
+        }
+        let found = (checkout_holding(&clone.join("results/deep")), checkout_holding(&other));
+        std::fs::remove_dir_all(&tmp).unwrap();
+        assert_eq!(found.0, Some(clone));
+        assert_eq!(found.1, None, "a folder whose bench/ is another package is no checkout");
+    }
 }
