@@ -18,10 +18,8 @@ pub(super) struct ZBuffer {
     chunks: Vec<Depth>,
     /// Largest depth per chunk.
     chunk_max: Vec<f32>,
-    /// Owners flattened, ranges and incidences, for the final pass.
+    /// Owners flattened, for the final pass.
     owners: Vec<u32>,
-    range: Vec<f64>,
-    incidence: Vec<f32>,
 }
 
 impl ZBuffer {
@@ -81,8 +79,8 @@ fn fill_generic(beams: &BeamCache, frame: &Frame, z: &mut [Depth], chunk_max: &m
 
 /// The final pass: each beam's winner, range and incidence recomputed in f64 from the
 /// world-frame geometry. Beams come in runs with the same winner, so each run looks its
-/// primitive up once, computes its ranges and incidences in a vectorisable loop into scratch,
-/// then writes its hits; `out` ends with one hit per beam, each written once.
+/// primitive up once, then computes its ranges and incidences four beams at a time (one
+/// vector each) and writes their hits; `out` ends with one hit per beam.
 #[inline(always)]
 pub(super) fn resolve(
     beams: &BeamCache,
@@ -98,12 +96,9 @@ pub(super) fn resolve(
     for chunk in &zb.chunks {
         zb.owners.extend_from_slice(&chunk.owner);
     }
-    zb.range.resize(n, 0.0);
-    zb.incidence.resize(n, 0.0);
     out.resize(n, CastHit::NONE);
     let job = Job { beams, frame, segments, sin_cos: pose.yaw_rad.sin_cos(), max_range_m };
-    let (owners, range, incidence) = (&zb.owners[..n], &mut zb.range[..n], &mut zb.incidence[..n]);
-    resolve_generic(&job, owners, range, incidence, &mut out[..n]);
+    resolve_generic(&job, &zb.owners[..n], &mut out[..n]);
 }
 
 /// What [`resolve`] reads.
@@ -116,13 +111,7 @@ struct Job<'a> {
 }
 
 #[inline(always)]
-fn resolve_generic(
-    job: &Job<'_>,
-    owners: &[u32],
-    range: &mut [f64],
-    incidence: &mut [f32],
-    out: &mut [CastHit],
-) {
+fn resolve_generic(job: &Job<'_>, owners: &[u32], out: &mut [CastHit]) {
     let n = owners.len();
     let max_range_m = job.max_range_m;
     let mut start = 0;
@@ -136,18 +125,18 @@ fn resolve_generic(
             continue;
         };
         let (cos, sin) = (&job.beams.cos64[run.clone()], &job.beams.sin64[run.clone()]);
-        let (r, inc) = (&mut range[run.clone()], &mut incidence[run.clone()]);
+        let out = &mut out[run];
         // `per_beam` also flags, branch-free, any range outside (0, max] (`outside` is an
         // integer lane mask, so it vectorises). Nearly every winner is inside, so hits are
         // written unconditionally and only a rare run is patched.
         let outside = |x: f64| !(lane_mask(x > 0.0) & lane_mask(x <= max_range_m));
-        let (template, any_outside) = match winner {
+        let any_outside = match winner {
             Resolve::Segment { num, ex, ey, inv_len, template } => {
                 let beam = |c: f64, s: f64| {
                     let den = c * ey - s * ex;
                     (num / den, (den.abs() * inv_len).min(1.0) as f32)
                 };
-                (template, per_beam(cos, sin, r, inc, beam, outside))
+                per_beam(cos, sin, out, template, beam, outside)
             }
             Resolve::Disc { cx, cy, r: radius, inv_r, template } => {
                 let beam = |c: f64, s: f64| {
@@ -157,16 +146,12 @@ fn resolve_generic(
                     let near = proj - h;
                     (if near > 0.0 { near } else { proj + h }, (h * inv_r).min(1.0) as f32)
                 };
-                (template, per_beam(cos, sin, r, inc, beam, outside))
+                per_beam(cos, sin, out, template, beam, outside)
             }
         };
-        let out = &mut out[run];
-        for ((hit, &range_m), &incidence_cos) in out.iter_mut().zip(&*r).zip(&*inc) {
-            *hit = CastHit { range_m, incidence_cos, ..template };
-        }
         if any_outside {
-            for (hit, &range_m) in out.iter_mut().zip(&*r) {
-                if !(range_m > 0.0 && range_m <= max_range_m) {
+            for hit in out.iter_mut() {
+                if !(hit.range_m > 0.0 && hit.range_m <= max_range_m) {
                     *hit = CastHit::NONE;
                 }
             }
@@ -193,38 +178,42 @@ fn run_len(owners: &[u32], owner: u32) -> usize {
 /// Lanes of [`per_beam`]'s blocks: one AVX2 vector of f64.
 const LANES: usize = 4;
 
-/// `(r[j], inc[j]) = beam(cos[j], sin[j])` for every beam of a run, in blocks of [`LANES`]
-/// (one vector each) and then one at a time; returns whether `outside` flagged any range. A
-/// URG-04LX scan of the apartment has about 30 runs, 22 beams on average (counted in session
-/// 16), so a plain loop, which LLVM vectorised 16 beams at a time, left most of them to its
-/// scalar remainder.
+/// `out[j]` = `template` with range and incidence `beam(cos[j], sin[j])`, for every beam of a
+/// run, in blocks of [`LANES`] (one vector each) and then one at a time; returns whether
+/// `outside` flagged any range. A URG-04LX scan of the apartment has about 30 runs, 22 beams
+/// on average (counted in session 16), so a plain loop, which LLVM vectorised 16 beams at a
+/// time, left most of them to its scalar remainder. Each block's hits are written straight
+/// from the vectors, without a round trip through scratch arrays (1.8 % faster, session 17).
 #[inline(always)]
 fn per_beam(
     cos: &[f64],
     sin: &[f64],
-    r: &mut [f64],
-    inc: &mut [f32],
+    out: &mut [CastHit],
+    template: CastHit,
     beam: impl Fn(f64, f64) -> (f64, f32),
     outside: impl Fn(f64) -> u64,
 ) -> bool {
-    let len = cos.len().min(sin.len()).min(r.len()).min(inc.len());
+    let len = cos.len().min(sin.len()).min(out.len());
     let blocks = len / LANES * LANES;
     let mut flags = [0u64; LANES];
     for o in (0..blocks).step_by(LANES) {
         let (c, s) = (&cos[o..o + LANES], &sin[o..o + LANES]);
-        let (rb, ib) = (&mut r[o..o + LANES], &mut inc[o..o + LANES]);
+        let mut rb = [0.0f64; LANES];
+        let mut ib = [0.0f32; LANES];
         for j in 0..LANES {
             let (x, y) = beam(c[j], s[j]);
             rb[j] = x;
             ib[j] = y;
             flags[j] |= outside(x);
         }
+        for (j, hit) in out[o..o + LANES].iter_mut().enumerate() {
+            *hit = CastHit { range_m: rb[j], incidence_cos: ib[j], ..template };
+        }
     }
     let mut flag = flags.iter().fold(0, |f, &x| f | x);
     for j in blocks..len {
         let (x, y) = beam(cos[j], sin[j]);
-        r[j] = x;
-        inc[j] = y;
+        out[j] = CastHit { range_m: x, incidence_cos: y, ..template };
         flag |= outside(x);
     }
     flag != 0
