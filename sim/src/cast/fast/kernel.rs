@@ -106,9 +106,9 @@ pub(super) fn disc_chunk(dirs: &ChunkDirs, z: &mut Depth, disc: &DiscLanes, id: 
 /// The fence (no instruction: it only stops the compiler moving memory accesses across it)
 /// keeps the stores plain. Without it LLVM 22 folds "the new value where `hit`, the loaded old
 /// one elsewhere, stored back" into masked stores in the AVX2 build (`vmaskmovps`,
-/// `vpmaskmovd`): about 14 % of a URG-04LX scan's time on a Zen 3 in `perf` samples; such a
-/// store is microcoded on AMD cores and the next load of the chunk cannot be forwarded from
-/// it.
+/// `vpmaskmovd`). Such a store is microcoded on AMD cores, and the next load of the chunk
+/// cannot be forwarded from it: on a Zen 3 they held about 14 % of the cast's `perf` samples
+/// (URG-04LX, apartment), and the cast takes 0.85× the time without them (session 17).
 #[inline(always)]
 fn write_back(z: &mut Depth, new: Depth) -> f32 {
     compiler_fence(Ordering::SeqCst);
