@@ -352,19 +352,71 @@ impl Frame {
     /// only how many chunks are skipped.
     #[inline(always)]
     fn sort_work(&mut self) {
-        let mut start = [0u32; BUCKETS + 1];
-        for w in &self.work {
-            start[w.bucket as usize + 1] += 1;
+        // The two halves of the list count and place their items with separate counters, so
+        // consecutive items of one bucket (common: a wall's segments) do not wait on each
+        // other's counter through memory; the second half's items of a bucket go after the
+        // first half's, so the order is the same as with one set of counters.
+        let n = self.work.len();
+        let (first, second) = self.work.split_at(n / 2);
+        let mut start = [[0u32; BUCKETS]; 2];
+        for (a, b) in first.iter().zip(second) {
+            start[0][a.bucket as usize] += 1;
+            start[1][b.bucket as usize] += 1;
         }
-        for b in 0..BUCKETS {
-            start[b + 1] += start[b];
+        if let Some(last) = second.get(first.len()) {
+            start[1][last.bucket as usize] += 1;
+        }
+        let mut total = 0;
+        let [s0, s1] = &mut start;
+        for (c0, c1) in s0.iter_mut().zip(s1.iter_mut()) {
+            let counts = (*c0, *c1);
+            (*c0, *c1) = (total, total + counts.0);
+            total += counts.0 + counts.1;
         }
         self.order.clear();
-        self.order.resize(self.work.len(), 0);
-        for (i, w) in self.work.iter().enumerate() {
-            let slot = &mut start[w.bucket as usize];
+        self.order.resize(n, 0);
+        let h = first.len();
+        for (i, (a, b)) in first.iter().zip(second).enumerate() {
+            let slot = &mut start[0][a.bucket as usize];
             self.order[*slot as usize] = i as u32;
             *slot += 1;
+            let slot = &mut start[1][b.bucket as usize];
+            self.order[*slot as usize] = (h + i) as u32;
+            *slot += 1;
+        }
+        if let Some(last) = second.get(h) {
+            self.order[start[1][last.bucket as usize] as usize] = (2 * h) as u32;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn work_order_is_a_stable_sort_by_bucket() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for len in 0..40 {
+            // Few buckets, so most have several items, and the full range at the ends.
+            let buckets = if len % 3 == 0 { BUCKETS as u64 } else { 4 };
+            let work = (0..len)
+                .map(|i| {
+                    let bucket = (next() % buckets) as u32;
+                    Work { dmin: 0.0, id: i, first_chunk: 0, last_chunk: 0, bucket }
+                })
+                .collect();
+            let mut frame = Frame { work, ..Frame::default() };
+            frame.sort_work();
+            let mut expected: Vec<u32> = (0..len).collect();
+            expected.sort_by_key(|&i| frame.work[i as usize].bucket);
+            assert_eq!(frame.order, expected, "{len} items");
         }
     }
 }
