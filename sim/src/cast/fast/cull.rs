@@ -404,7 +404,7 @@ mod tests {
             state
         };
         for len in 0..40 {
-            // Few buckets, so most have several items, and the full range at the ends.
+            // Mostly four buckets, so most hold several items; every third length uses all.
             let buckets = if len % 3 == 0 { BUCKETS as u64 } else { 4 };
             let work = (0..len)
                 .map(|i| {
