@@ -357,13 +357,15 @@ impl Frame {
         // other's counter through memory; the second half's items of a bucket go after the
         // first half's, so the order is the same as with one set of counters.
         let n = self.work.len();
-        let (first, second) = self.work.split_at(n / 2);
+        let h = n / 2;
+        let (first, second) = self.work.split_at(h);
         let mut start = [[0u32; BUCKETS]; 2];
         for (a, b) in first.iter().zip(second) {
             start[0][a.bucket as usize] += 1;
             start[1][b.bucket as usize] += 1;
         }
-        if let Some(last) = second.get(first.len()) {
+        // An odd list's last item is the second half's extra one.
+        if let Some(last) = second.get(h) {
             start[1][last.bucket as usize] += 1;
         }
         let mut total = 0;
@@ -375,7 +377,6 @@ impl Frame {
         }
         self.order.clear();
         self.order.resize(n, 0);
-        let h = first.len();
         for (i, (a, b)) in first.iter().zip(second).enumerate() {
             let slot = &mut start[0][a.bucket as usize];
             self.order[*slot as usize] = i as u32;
