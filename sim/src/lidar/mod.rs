@@ -23,6 +23,7 @@ mod config;
 pub mod noise;
 mod rng;
 mod scan;
+mod ziggurat;
 
 pub use config::LidarConfig;
 pub use noise::{DropoutConfig, MixedPixelConfig, NoiseConfig, RangeSigma};

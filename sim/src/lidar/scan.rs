@@ -1,11 +1,11 @@
 //! [`Lidar`]: one configured sensor turning exact casts into noisy scans plus truth.
 
 use super::rng::NoiseRng;
+use super::ziggurat::{normal_after_first, normal_first_step};
 use super::{LidarConfig, LidarError, RangeSigma};
 use crate::cast::{BeamTable, CastHit, Caster};
 use crate::scene::Material;
 use rand::Rng;
-use rand_distr::{Distribution, StandardNormal};
 use scanbench_types::{BeamTruth, HitKind, LaserScan, Pose2, ScanTruth};
 use std::f64::consts::TAU;
 
@@ -20,10 +20,13 @@ struct Response {
     /// `exponent_int` as the bits [`powi_unrolled`] reads (0 when it is `None`).
     exponent_bits: u64,
     exponent: f64,
+    /// The dark-range coefficient of the dropout probability: `dark_range_gain ·
+    /// (1 - reflectivity)` (0 without dropouts).
+    dark: f64,
 }
 
 impl Response {
-    fn of(m: &Material) -> Self {
+    fn of(m: &Material, dark_range_gain: f64) -> Self {
         let k = m.dropout_grazing_exponent;
         let exponent_int = (k.fract() == 0.0 && (0.0..=16.0).contains(&k)).then_some(k as i32);
         Self {
@@ -33,6 +36,7 @@ impl Response {
             exponent_int,
             exponent_bits: exponent_int.unwrap_or(0) as u64,
             exponent: k,
+            dark: dark_range_gain * (1.0 - m.reflectivity),
         }
     }
 
@@ -42,22 +46,22 @@ impl Response {
     fn dropout(&self, incidence_cos: f64) -> f64 {
         let x = 1.0 - incidence_cos.clamp(0.0, 1.0);
         let g = match self.exponent_int {
-            Some(_) => powi_unrolled(x, self.exponent_bits),
+            Some(_) => powi_unrolled::<5>(x, self.exponent_bits),
             None => x.powf(self.exponent),
         };
         (self.base + self.grazing * g).clamp(0.0, 1.0)
     }
 }
 
-/// `x^k` for `k < 32` with the bits of `f64::powi` (compiler-rt's `__powidf2` square-and-multiply
-/// loop), without the call and without the loop's branches: the same products in the same
-/// order, and a product with `1.0` (exact, whatever `r` is) where the loop skips one. The
-/// squarings past `k`'s top bit never reach `r`. The choice between `x` and `1.0` is a select
-/// on the bits.
+/// `x^k` for `k < 2^STEPS` with the bits of `f64::powi` (compiler-rt's `__powidf2`
+/// square-and-multiply loop), without the call and without the loop's branches: the same
+/// products in the same order, and a product with `1.0` (exact, whatever `r` is) where the
+/// loop skips one. The squarings past `k`'s top bit never reach `r`. The choice between `x`
+/// and `1.0` is a select on the bits.
 #[inline(always)]
-fn powi_unrolled(x: f64, k: u64) -> f64 {
+fn powi_unrolled<const STEPS: u32>(x: f64, k: u64) -> f64 {
     let (mut r, mut x) = (1.0f64, x);
-    for bit in 0..5 {
+    for bit in 0..STEPS {
         let take = 0u64.wrapping_sub((k >> bit) & 1);
         r *= f64::from_bits((x.to_bits() & take) | (1.0f64.to_bits() & !take));
         x *= x;
@@ -76,11 +80,16 @@ pub struct NoiseScratch {
     /// the exact ranges padded with `+inf` at both ends.
     other: Vec<f64>,
     padded: Vec<f64>,
-    /// Dropouts: the material's part of the probability and the dark-range coefficient.
+    /// Dropouts: the material's part of the probability and the dark-range coefficient, and
+    /// the whole probability at the exact range.
     p_surface: Vec<f64>,
     k_dark: Vec<f64>,
-    /// The surface's material, gathered per beam for the dropout pass: base and grazing
-    /// probabilities and the grazing exponent's bits.
+    p_drop: Vec<f64>,
+    /// Range noise: σ at the exact range.
+    sigma: Vec<f64>,
+    /// The surface's incidence and material, gathered per beam for the dropout pass:
+    /// `|cos|`, base and grazing probabilities and the grazing exponent's bits.
+    cos: Vec<f64>,
     base: Vec<f64>,
     grazing: Vec<f64>,
     exponent_bits: Vec<u64>,
@@ -108,6 +117,9 @@ pub struct Lidar {
     responses: Vec<Response>,
     /// Whether every grazing exponent is a small integer (the dropout pass has no branch).
     integer_exponents: bool,
+    /// With integer exponents, the bit length of the largest: the squarings
+    /// [`powi_unrolled`] needs.
+    exponent_steps: u32,
 }
 
 impl Lidar {
@@ -116,20 +128,19 @@ impl Lidar {
     pub fn new(cfg: LidarConfig) -> Result<Self, LidarError> {
         cfg.validate()?;
         let beams = BeamTable::new(cfg.angle_min_rad, cfg.angle_increment_rad, cfg.beams);
-        Ok(Self {
-            cfg,
-            beams,
-            responses: vec![Response::of(&Material::neutral("neutral"))],
-            integer_exponents: true,
-        })
+        Ok(Self { cfg, beams, responses: Vec::new(), integer_exponents: true, exponent_steps: 0 }
+            .with_materials(&[]))
     }
 
     /// Uses `materials` (indexed by [`crate::plane::MaterialId`], e.g. `world.materials()`);
     /// ids beyond the table behave like [`Material::neutral`].
     pub fn with_materials(mut self, materials: &[Material]) -> Self {
-        self.responses = materials.iter().map(Response::of).collect();
-        self.responses.push(Response::of(&Material::neutral("neutral")));
+        let gain = self.cfg.noise.dropout.map_or(0.0, |d| d.dark_range_gain);
+        self.responses = materials.iter().map(|m| Response::of(m, gain)).collect();
+        self.responses.push(Response::of(&Material::neutral("neutral"), gain));
         self.integer_exponents = self.responses.iter().all(|r| r.exponent_int.is_some());
+        let largest = self.responses.iter().map(|r| r.exponent_bits).max().unwrap_or(0);
+        self.exponent_steps = u64::BITS - largest.leading_zeros();
         self
     }
 
@@ -252,7 +263,15 @@ impl Lidar {
         let n = hits.len();
         // Every pass writes each element it reads later: no need to clear.
         let s = scratch;
-        for v in [&mut s.range, &mut s.reading, &mut s.other, &mut s.p_surface, &mut s.k_dark] {
+        for v in [
+            &mut s.range,
+            &mut s.reading,
+            &mut s.other,
+            &mut s.p_surface,
+            &mut s.k_dark,
+            &mut s.p_drop,
+            &mut s.sigma,
+        ] {
             v.resize(n, 0.0);
         }
         #[cfg(target_arch = "x86_64")]
@@ -296,17 +315,37 @@ impl Lidar {
         self.readings(hits, s, ranges, intensities);
     }
 
-    /// The first array pass: exact ranges, depth edges and each surface's dropout probability
-    /// (scratch already sized to `hits`).
+    /// The first array passes: exact ranges, depth edges, each surface's dropout probability
+    /// and σ (scratch already sized to `hits`).
     #[inline(always)]
     fn surfaces(&self, hits: &[CastHit], s: &mut NoiseScratch) {
         let noise = &self.cfg.noise;
         let n = hits.len();
-        let (range, other) = (&mut s.range[..n], &mut s.other[..n]);
-        let (p_surface, k_dark) = (&mut s.p_surface[..n], &mut s.k_dark[..n]);
-        for (r, h) in range.iter_mut().zip(hits) {
-            *r = if h.label == HitKind::Nothing { f64::INFINITY } else { h.range_m };
+        let range = &mut s.range[..n];
+        let gather = noise.dropout.is_some() && self.integer_exponents;
+        if gather {
+            // One pass over the hits: the range, and each beam's material gathered, so that
+            // the dropout pass below has no branch and no lookup (it vectorises).
+            for v in [&mut s.cos, &mut s.base, &mut s.grazing] {
+                v.resize(n, 0.0);
+            }
+            s.exponent_bits.resize(n, 0);
+            let (cos, base, grazing) = (&mut s.cos[..n], &mut s.base[..n], &mut s.grazing[..n]);
+            let (bits, k_dark) = (&mut s.exponent_bits[..n], &mut s.k_dark[..n]);
+            for (i, h) in hits.iter().enumerate() {
+                range[i] =
+                    if matches!(h.label, HitKind::Nothing) { f64::INFINITY } else { h.range_m };
+                let resp = self.response(h.material);
+                cos[i] = h.incidence_cos as f64;
+                (base[i], grazing[i], bits[i], k_dark[i]) =
+                    (resp.base, resp.grazing, resp.exponent_bits, resp.dark);
+            }
+        } else {
+            for (r, h) in range.iter_mut().zip(hits) {
+                *r = if matches!(h.label, HitKind::Nothing) { f64::INFINITY } else { h.range_m };
+            }
         }
+        let range = &s.range[..n];
         // Depth edges: the neighbour with the larger finite jump (the left one on a tie).
         if let Some(mp) = &noise.mixed_pixel {
             // Padded with "no return" at both ends, so the loop has no edge cases (vectorises).
@@ -316,6 +355,7 @@ impl Lidar {
             padded.extend_from_slice(range);
             padded.push(f64::INFINITY);
             let (lefts, centres, rights) = (&padded[..n], &padded[1..n + 1], &padded[2..n + 2]);
+            let other = &mut s.other[..n];
             for (((o_i, &left), &r), &right) in other.iter_mut().zip(lefts).zip(centres).zip(rights)
             {
                 let jump = |o: f64| if o.is_finite() { (o - r).abs() } else { 0.0 };
@@ -325,35 +365,54 @@ impl Lidar {
             }
         }
         if let Some(d) = &noise.dropout {
-            if self.integer_exponents {
-                // Each beam's material gathered, then one loop with no branch and no lookup (it
-                // vectorises).
-                let (base, grazing, bits) = (&mut s.base, &mut s.grazing, &mut s.exponent_bits);
-                base.resize(n, 0.0);
-                grazing.resize(n, 0.0);
-                bits.resize(n, 0);
-                let gathered = base.iter_mut().zip(grazing.iter_mut()).zip(bits.iter_mut());
-                for (((x, k), ((b, g), e)), h) in
-                    p_surface.iter_mut().zip(k_dark.iter_mut()).zip(gathered).zip(hits)
-                {
-                    let resp = self.response(h.material);
-                    (*b, *g, *e) = (resp.base, resp.grazing, resp.exponent_bits);
-                    *x = 1.0 - (h.incidence_cos as f64).clamp(0.0, 1.0);
-                    *k = d.dark_range_gain * (1.0 - resp.reflectivity);
+            let (p_surface, k_dark) = (&mut s.p_surface[..n], &mut s.k_dark[..n]);
+            if gather {
+                let (cos, base, grazing) = (&s.cos[..n], &s.base[..n], &s.grazing[..n]);
+                let bits = &s.exponent_bits[..n];
+                // As many squarings as the largest exponent needs (at most 5).
+                macro_rules! pass {
+                    ($steps:literal) => {
+                        for i in 0..n {
+                            let x = 1.0 - cos[i].clamp(0.0, 1.0);
+                            let g = grazing[i] * powi_unrolled::<$steps>(x, bits[i]);
+                            p_surface[i] = d.scale * (base[i] + g).clamp(0.0, 1.0);
+                        }
+                    };
                 }
-                for (((p, &b), &g), &e) in
-                    p_surface.iter_mut().zip(&base[..n]).zip(&grazing[..n]).zip(&bits[..n])
-                {
-                    *p = d.scale * (b + g * powi_unrolled(*p, e)).clamp(0.0, 1.0);
+                match self.exponent_steps {
+                    0 => pass!(0),
+                    1 => pass!(1),
+                    2 => pass!(2),
+                    3 => pass!(3),
+                    4 => pass!(4),
+                    _ => pass!(5),
                 }
             } else {
                 for ((p, k), h) in p_surface.iter_mut().zip(k_dark.iter_mut()).zip(hits) {
                     let resp = self.response(h.material);
                     *p = d.scale * resp.dropout(h.incidence_cos as f64);
-                    *k = d.dark_range_gain * (1.0 - resp.reflectivity);
+                    *k = resp.dark;
                 }
             }
+            // The whole probability at the exact range (the draw loop redoes it for a beam it
+            // mixes).
+            let inv_rmax2 = self.inv_rmax2();
+            let p_drop = &mut s.p_drop[..n];
+            for i in 0..n {
+                p_drop[i] = p_surface[i] + k_dark[i] * range[i] * range[i] * inv_rmax2;
+            }
         }
+        if let Some(sigma) = &noise.range_sigma {
+            for (sg, &r) in s.sigma[..n].iter_mut().zip(range) {
+                *sg = sigma.sigma_m(r);
+            }
+        }
+    }
+
+    /// 1 / range_max², as the dropout probability uses it.
+    #[inline(always)]
+    fn inv_rmax2(&self) -> f64 {
+        1.0 / (self.cfg.range_max_m * self.cfg.range_max_m)
     }
 
     /// The draws, in beam order: mixes `range` where it mixes and writes each `reading` before
@@ -384,11 +443,14 @@ impl Lidar {
         let c = &self.cfg;
         let noise = &c.noise;
         let mut nr = NoiseRng::from_seed(seed);
-        let NoiseScratch { range, reading, other, p_surface, k_dark, .. } = s;
+        let NoiseScratch {
+            range, reading, other, p_surface, k_dark, p_drop, sigma: sigmas, ..
+        } = s;
         let n = range.len();
         let (range, reading) = (&mut range[..n], &mut reading[..n]);
         let (other, p_surface, k_dark) = (&other[..n], &p_surface[..n], &k_dark[..n]);
-        let inv_rmax2 = 1.0 / (c.range_max_m * c.range_max_m);
+        let (p_drop, sigmas) = (&p_drop[..n], &sigmas[..n]);
+        let inv_rmax2 = self.inv_rmax2();
         let mix_probability = noise.mixed_pixel.map_or(0.0, |m| m.probability);
         let nan_fraction = noise.dropout.map_or(0.0, |d| d.nan_fraction);
         let sigma = noise.range_sigma.unwrap_or(RangeSigma {
@@ -397,32 +459,57 @@ impl Lidar {
             far_sigma_m: 0.0,
             far_sigma_fraction: 0.0,
         });
-        for i in 0..n {
-            let mut r = range[i];
-            if !r.is_finite() {
-                reading[i] = f64::INFINITY;
-                continue;
-            }
-            if MIX {
-                let o = other[i];
-                if !o.is_nan() && nr.uniform() < mix_probability {
-                    r += nr.uniform() * (o - r);
-                    range[i] = r;
+        // The inner loop makes no call (so keeps the generator and its other values in
+        // registers); it stops at a Gaussian draw that the ziggurat's first step declines,
+        // which the outer loop finishes with rand_distr before going on.
+        let mut i = 0;
+        while i < n {
+            let mut declined = None;
+            while i < n {
+                let mut r = range[i];
+                if !r.is_finite() {
+                    reading[i] = f64::INFINITY;
+                    i += 1;
+                    continue;
                 }
-            }
-            let mut value = r;
-            if DROP {
-                let p = p_surface[i] + k_dark[i] * r * r * inv_rmax2;
-                if nr.uniform() < p {
+                // The dropout probability and σ at the exact range, redone where it mixes.
+                let (mut p, mut sg) = (p_drop[i], sigmas[i]);
+                if MIX {
+                    let o = other[i];
+                    if !o.is_nan() && nr.uniform() < mix_probability {
+                        r += nr.uniform() * (o - r);
+                        range[i] = r;
+                        p = p_surface[i] + k_dark[i] * r * r * inv_rmax2;
+                        sg = sigma.sigma_m(r);
+                    }
+                }
+                if DROP && nr.uniform() < p {
                     let nan = nan_fraction > 0.0 && nr.uniform() < nan_fraction;
-                    value = if nan { f64::NAN } else { f64::INFINITY };
+                    reading[i] = if nan { f64::NAN } else { f64::INFINITY };
+                    i += 1;
+                    continue;
                 }
+                let mut value = r;
+                if SIGMA {
+                    // rand_distr's ziggurat with its first step inlined (`super::ziggurat`).
+                    let bits = nr.next();
+                    match normal_first_step(bits) {
+                        Some(z) => value += sg * z,
+                        None => {
+                            declined = Some((bits, r, sg));
+                            break;
+                        }
+                    }
+                }
+                reading[i] = value;
+                i += 1;
             }
-            if SIGMA && value.is_finite() {
-                let z: f64 = StandardNormal.sample(&mut nr);
-                value += sigma.sigma_m(r) * z;
+            if let Some((bits, r, sg)) = declined {
+                let z;
+                (z, nr) = normal_after_first(bits, nr);
+                reading[i] = r + sg * z;
+                i += 1;
             }
-            reading[i] = value;
         }
     }
 

@@ -4,6 +4,7 @@ use crate::lidar::{DropoutConfig, MixedPixelConfig, NoiseConfig, RangeSigma};
 use crate::scene::Scene;
 use crate::world::World;
 use rand::{SeedableRng, rngs::StdRng};
+use rand_distr::{Distribution, StandardNormal};
 
 /// Returns the same hit for every beam, or a step edge: beams below `split` at `near_m`, the
 /// rest at `far_m`.
@@ -291,7 +292,19 @@ fn inlined_integer_power_has_the_bits_of_powi() {
     for k in 0..=16 {
         for i in 0..=200 {
             let x = f64::from(i) / 200.0;
-            assert_eq!(powi_unrolled(x, k as u64).to_bits(), x.powi(k).to_bits(), "{x}^{k}");
+            let want = x.powi(k).to_bits();
+            assert_eq!(powi_unrolled::<5>(x, k as u64).to_bits(), want, "{x}^{k}");
+            // Fewer squarings suffice below 2^steps.
+            let steps = u32::BITS - (k as u32).leading_zeros();
+            let fewer = match steps {
+                0 => powi_unrolled::<0>(x, k as u64),
+                1 => powi_unrolled::<1>(x, k as u64),
+                2 => powi_unrolled::<2>(x, k as u64),
+                3 => powi_unrolled::<3>(x, k as u64),
+                4 => powi_unrolled::<4>(x, k as u64),
+                _ => powi_unrolled::<5>(x, k as u64),
+            };
+            assert_eq!(fewer.to_bits(), want, "{x}^{k} in {steps} steps");
         }
     }
 }
