@@ -13,15 +13,23 @@ use std::f64::consts::TAU;
 #[derive(Debug, Clone, Copy)]
 struct Response {
     reflectivity: f64,
-    base: f64,
-    grazing: f64,
+    /// The part of the dropout pass gathered per beam.
+    surface: Surface,
     /// The grazing exponent when it is a small integer (the fast path), else `None`.
     exponent_int: Option<i32>,
-    /// `exponent_int` as the bits [`powi_unrolled`] reads (0 when it is `None`).
-    exponent_bits: u64,
     exponent: f64,
-    /// The dark-range coefficient of the dropout probability: `dark_range_gain ·
-    /// (1 - reflectivity)` (0 without dropouts).
+}
+
+/// A material's dropout terms, gathered per beam in one 32-byte copy: base and grazing
+/// probabilities, the grazing exponent as the bits [`powi_unrolled`] reads (0 when it is not
+/// a small integer), and the dark-range coefficient `dark_range_gain · (1 - reflectivity)`
+/// (0 without dropouts).
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(32))]
+struct Surface {
+    base: f64,
+    grazing: f64,
+    exponent_bits: u64,
     dark: f64,
 }
 
@@ -31,12 +39,14 @@ impl Response {
         let exponent_int = (k.fract() == 0.0 && (0.0..=16.0).contains(&k)).then_some(k as i32);
         Self {
             reflectivity: m.reflectivity,
-            base: m.dropout_base,
-            grazing: m.dropout_grazing,
+            surface: Surface {
+                base: m.dropout_base,
+                grazing: m.dropout_grazing,
+                exponent_bits: exponent_int.unwrap_or(0) as u64,
+                dark: dark_range_gain * (1.0 - m.reflectivity),
+            },
             exponent_int,
-            exponent_bits: exponent_int.unwrap_or(0) as u64,
             exponent: k,
-            dark: dark_range_gain * (1.0 - m.reflectivity),
         }
     }
 
@@ -45,11 +55,12 @@ impl Response {
     #[inline]
     fn dropout(&self, incidence_cos: f64) -> f64 {
         let x = 1.0 - incidence_cos.clamp(0.0, 1.0);
+        let sf = &self.surface;
         let g = match self.exponent_int {
-            Some(_) => powi_unrolled::<5>(x, self.exponent_bits),
+            Some(_) => powi_unrolled::<5>(x, sf.exponent_bits),
             None => x.powf(self.exponent),
         };
-        (self.base + self.grazing * g).clamp(0.0, 1.0)
+        (sf.base + sf.grazing * g).clamp(0.0, 1.0)
     }
 }
 
@@ -80,19 +91,15 @@ pub struct NoiseScratch {
     /// the exact ranges padded with `+inf` at both ends.
     other: Vec<f64>,
     padded: Vec<f64>,
-    /// Dropouts: the material's part of the probability and the dark-range coefficient, and
-    /// the whole probability at the exact range.
+    /// Dropouts: the material's part of the probability, and the whole probability at the
+    /// exact range.
     p_surface: Vec<f64>,
-    k_dark: Vec<f64>,
     p_drop: Vec<f64>,
     /// Range noise: σ at the exact range.
     sigma: Vec<f64>,
-    /// The surface's incidence and material, gathered per beam for the dropout pass:
-    /// `|cos|`, base and grazing probabilities and the grazing exponent's bits.
+    /// The surface's incidence and material terms, gathered per beam for the dropout pass.
     cos: Vec<f64>,
-    base: Vec<f64>,
-    grazing: Vec<f64>,
-    exponent_bits: Vec<u64>,
+    surface: Vec<Surface>,
 }
 
 /// Reusable output buffers for [`Lidar::scan_into`] (no allocation per scan once warm).
@@ -139,7 +146,7 @@ impl Lidar {
         self.responses = materials.iter().map(|m| Response::of(m, gain)).collect();
         self.responses.push(Response::of(&Material::neutral("neutral"), gain));
         self.integer_exponents = self.responses.iter().all(|r| r.exponent_int.is_some());
-        let largest = self.responses.iter().map(|r| r.exponent_bits).max().unwrap_or(0);
+        let largest = self.responses.iter().map(|r| r.surface.exponent_bits).max().unwrap_or(0);
         self.exponent_steps = u64::BITS - largest.leading_zeros();
         self
     }
@@ -268,7 +275,6 @@ impl Lidar {
             &mut s.reading,
             &mut s.other,
             &mut s.p_surface,
-            &mut s.k_dark,
             &mut s.p_drop,
             &mut s.sigma,
         ] {
@@ -322,23 +328,16 @@ impl Lidar {
         let noise = &self.cfg.noise;
         let n = hits.len();
         let range = &mut s.range[..n];
-        let gather = noise.dropout.is_some() && self.integer_exponents;
-        if gather {
-            // One pass over the hits: the range, and each beam's material gathered, so that
-            // the dropout pass below has no branch and no lookup (it vectorises).
-            for v in [&mut s.cos, &mut s.base, &mut s.grazing] {
-                v.resize(n, 0.0);
-            }
-            s.exponent_bits.resize(n, 0);
-            let (cos, base, grazing) = (&mut s.cos[..n], &mut s.base[..n], &mut s.grazing[..n]);
-            let (bits, k_dark) = (&mut s.exponent_bits[..n], &mut s.k_dark[..n]);
-            for (i, h) in hits.iter().enumerate() {
-                range[i] =
-                    if matches!(h.label, HitKind::Nothing) { f64::INFINITY } else { h.range_m };
-                let resp = self.response(h.material);
-                cos[i] = h.incidence_cos as f64;
-                (base[i], grazing[i], bits[i], k_dark[i]) =
-                    (resp.base, resp.grazing, resp.exponent_bits, resp.dark);
+        if noise.dropout.is_some() {
+            // One pass over the hits: the range, and each beam's incidence and material terms
+            // gathered, so that the dropout passes below have no lookup (they vectorise).
+            s.cos.resize(n, 0.0);
+            s.surface.resize(n, Surface::default());
+            let (cos, surface) = (&mut s.cos[..n], &mut s.surface[..n]);
+            for (((r, c), sf), h) in range.iter_mut().zip(cos).zip(surface).zip(hits) {
+                *r = if matches!(h.label, HitKind::Nothing) { f64::INFINITY } else { h.range_m };
+                *c = h.incidence_cos as f64;
+                *sf = self.response(h.material).surface;
             }
         } else {
             for (r, h) in range.iter_mut().zip(hits) {
@@ -365,17 +364,16 @@ impl Lidar {
             }
         }
         if let Some(d) = &noise.dropout {
-            let (p_surface, k_dark) = (&mut s.p_surface[..n], &mut s.k_dark[..n]);
-            if gather {
-                let (cos, base, grazing) = (&s.cos[..n], &s.base[..n], &s.grazing[..n]);
-                let bits = &s.exponent_bits[..n];
+            let p_surface = &mut s.p_surface[..n];
+            let (cos, surface) = (&s.cos[..n], &s.surface[..n]);
+            if self.integer_exponents {
                 // As many squarings as the largest exponent needs (at most 5).
                 macro_rules! pass {
                     ($steps:literal) => {
-                        for i in 0..n {
-                            let x = 1.0 - cos[i].clamp(0.0, 1.0);
-                            let g = grazing[i] * powi_unrolled::<$steps>(x, bits[i]);
-                            p_surface[i] = d.scale * (base[i] + g).clamp(0.0, 1.0);
+                        for ((p, &c), sf) in p_surface.iter_mut().zip(cos).zip(surface) {
+                            let x = 1.0 - c.clamp(0.0, 1.0);
+                            let g = sf.grazing * powi_unrolled::<$steps>(x, sf.exponent_bits);
+                            *p = d.scale * (sf.base + g).clamp(0.0, 1.0);
                         }
                     };
                 }
@@ -388,18 +386,16 @@ impl Lidar {
                     _ => pass!(5),
                 }
             } else {
-                for ((p, k), h) in p_surface.iter_mut().zip(k_dark.iter_mut()).zip(hits) {
-                    let resp = self.response(h.material);
-                    *p = d.scale * resp.dropout(h.incidence_cos as f64);
-                    *k = resp.dark;
+                for ((p, &c), h) in p_surface.iter_mut().zip(cos).zip(hits) {
+                    *p = d.scale * self.response(h.material).dropout(c);
                 }
             }
             // The whole probability at the exact range (the draw loop redoes it for a beam it
             // mixes).
             let inv_rmax2 = self.inv_rmax2();
-            let p_drop = &mut s.p_drop[..n];
-            for i in 0..n {
-                p_drop[i] = p_surface[i] + k_dark[i] * range[i] * range[i] * inv_rmax2;
+            let parts = p_surface.iter().zip(surface).zip(range);
+            for (p, ((&ps, sf), &r)) in s.p_drop[..n].iter_mut().zip(parts) {
+                *p = ps + sf.dark * r * r * inv_rmax2;
             }
         }
         if let Some(sigma) = &noise.range_sigma {
@@ -444,11 +440,13 @@ impl Lidar {
         let noise = &c.noise;
         let mut nr = NoiseRng::from_seed(seed);
         let NoiseScratch {
-            range, reading, other, p_surface, k_dark, p_drop, sigma: sigmas, ..
+            range, reading, other, p_surface, surface, p_drop, sigma: sigmas, ..
         } = s;
         let n = range.len();
         let (range, reading) = (&mut range[..n], &mut reading[..n]);
-        let (other, p_surface, k_dark) = (&other[..n], &p_surface[..n], &k_dark[..n]);
+        let (other, p_surface) = (&other[..n], &p_surface[..n]);
+        // Gathered only with dropouts on.
+        let surface: &[Surface] = if DROP { &surface[..n] } else { &[] };
         let (p_drop, sigmas) = (&p_drop[..n], &sigmas[..n]);
         let inv_rmax2 = self.inv_rmax2();
         let mix_probability = noise.mixed_pixel.map_or(0.0, |m| m.probability);
@@ -479,7 +477,9 @@ impl Lidar {
                     if !o.is_nan() && nr.uniform() < mix_probability {
                         r += nr.uniform() * (o - r);
                         range[i] = r;
-                        p = p_surface[i] + k_dark[i] * r * r * inv_rmax2;
+                        if DROP {
+                            p = p_surface[i] + surface[i].dark * r * r * inv_rmax2;
+                        }
                         sg = sigma.sigma_m(r);
                     }
                 }
@@ -555,7 +555,8 @@ impl Lidar {
     #[inline]
     fn response(&self, id: crate::plane::MaterialId) -> &Response {
         // Never empty: the neutral response is last.
-        &self.responses[(id as usize).min(self.responses.len() - 1)]
+        let (neutral, table) = self.responses.split_last().expect("the neutral response");
+        table.get(id as usize).unwrap_or(neutral)
     }
 }
 
