@@ -92,7 +92,7 @@ pub struct NoiseScratch {
     other: Vec<f64>,
     padded: Vec<f64>,
     /// Dropouts: the material's part of the probability, and the whole probability at the
-    /// exact range.
+    /// exact range times 2^53 (see [`below`]).
     p_surface: Vec<f64>,
     p_drop: Vec<f64>,
     /// Range noise: σ at the exact range.
@@ -395,7 +395,7 @@ impl Lidar {
             let inv_rmax2 = self.inv_rmax2();
             let parts = p_surface.iter().zip(surface).zip(range);
             for (p, ((&ps, sf), &r)) in s.p_drop[..n].iter_mut().zip(parts) {
-                *p = ps + sf.dark * r * r * inv_rmax2;
+                *p = (ps + sf.dark * r * r * inv_rmax2) * TWO_53;
             }
         }
         if let Some(sigma) = &noise.range_sigma {
@@ -449,7 +449,8 @@ impl Lidar {
         let surface: &[Surface] = if DROP { &surface[..n] } else { &[] };
         let (p_drop, sigmas) = (&p_drop[..n], &sigmas[..n]);
         let inv_rmax2 = self.inv_rmax2();
-        let mix_probability = noise.mixed_pixel.map_or(0.0, |m| m.probability);
+        // Scaled by 2^53 (exact), to compare with a draw's top 53 bits (see `below`).
+        let mix_probability = noise.mixed_pixel.map_or(0.0, |m| m.probability) * TWO_53;
         let nan_fraction = noise.dropout.map_or(0.0, |d| d.nan_fraction);
         let sigma = noise.range_sigma.unwrap_or(RangeSigma {
             near_sigma_m: 0.0,
@@ -474,16 +475,16 @@ impl Lidar {
                 let (mut p, mut sg) = (p_drop[i], sigmas[i]);
                 if MIX {
                     let o = other[i];
-                    if !o.is_nan() && nr.uniform() < mix_probability {
+                    if !o.is_nan() && below(nr.next(), mix_probability) {
                         r += nr.uniform() * (o - r);
                         range[i] = r;
                         if DROP {
-                            p = p_surface[i] + surface[i].dark * r * r * inv_rmax2;
+                            p = (p_surface[i] + surface[i].dark * r * r * inv_rmax2) * TWO_53;
                         }
                         sg = sigma.sigma_m(r);
                     }
                 }
-                if DROP && nr.uniform() < p {
+                if DROP && below(nr.next(), p) {
                     let nan = nan_fraction > 0.0 && nr.uniform() < nan_fraction;
                     reading[i] = if nan { f64::NAN } else { f64::INFINITY };
                     i += 1;
@@ -558,6 +559,17 @@ impl Lidar {
         let (neutral, table) = self.responses.split_last().expect("the neutral response");
         table.get(id as usize).unwrap_or(neutral)
     }
+}
+
+/// 2^53: a probability times this, compared with a draw's top 53 bits by [`below`].
+const TWO_53: f64 = (1u64 << 53) as f64;
+
+/// Whether the uniform drawn as `bits` is below `p`, for `scaled = p · 2^53`, with one
+/// multiplication fewer: that uniform ([`NoiseRng::uniform`]) is the integer `bits >> 11` times
+/// 2^-53, and scaling both sides by a power of two is exact.
+#[inline(always)]
+fn below(bits: u64, scaled: f64) -> bool {
+    ((bits >> 11) as f64) < scaled
 }
 
 /// Nearest integer (ties to even) by the 1.5·2⁵² trick: exact for |t| < 2⁵¹, and without the
