@@ -1080,9 +1080,9 @@ fn images_in_parallel(n: usize, rows: usize) -> bool {
 }
 
 /// Forward pass over a batch: `act(bias + input ⋆ kernel)`, each image's rows in parallel, or
-/// the images in parallel ([`images_in_parallel`]: outputs of few rows, or batches of at least
+/// the images in parallel (`images_in_parallel`: outputs of few rows, or batches of at least
 /// two images a thread). Only the pixels whose input window holds a non-zero value are
-/// computed ([`Runs`]); the result is bit-identical to the dense kernel's over the whole image.
+/// computed (`Runs`); the result is bit-identical to the dense kernel's over the whole image.
 pub fn conv2d(input: &Nhwc, kernel: &[f32], bias: &[f32], s: &Conv2dSpec) -> Result<Nhwc> {
     conv2d_on_background(input, &vec![0.0; s.cin], kernel, bias, s).map(|(y, _)| y)
 }
@@ -1090,10 +1090,10 @@ pub fn conv2d(input: &Nhwc, kernel: &[f32], bias: &[f32], s: &Conv2dSpec) -> Res
 /// [`conv2d`] told the input's likely background: one value per input channel that most
 /// pixels hold (a network's input is mostly zero; after a convolution and ReLU, its response
 /// to the background). Only the output pixels whose window holds another value are computed,
-/// the others get the kernel's own response to the background ([`Runs::find`]), so the bits
+/// the others get the kernel's own response to the background (`Runs::find`), so the bits
 /// are the dense kernel's whatever `background` is: it only decides what is skipped. Returns
 /// the output and its background, the hint for the next layer. A non-zero background is not
-/// used where the AVX-512 8-channel kernel ([`planar`]) runs, whose order of sums differs from
+/// used where the AVX-512 8-channel kernel (`planar`) runs, whose order of sums differs from
 /// the one that computes the background response.
 pub fn conv2d_on_background(
     input: &Nhwc,

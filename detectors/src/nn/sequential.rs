@@ -199,7 +199,7 @@ impl Sequential {
     }
 
     /// Inference, with shape errors reported instead of panicking. The activations live in
-    /// buffers kept per thread between calls ([`SCRATCH`]).
+    /// buffers kept per thread between calls (`SCRATCH`).
     pub fn try_forward(&self, input: &Nhwc) -> Result<Nhwc> {
         self.check_input(input)?;
         let mut spare = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));

@@ -232,7 +232,7 @@ impl Lidar {
     /// The noise model alone: exact `hits` to measured `ranges` (and `intensities` when the
     /// sensor has them), in beam order. See [`super::noise`] for the terms and their order.
     /// When a random term is on, one `u64` is drawn from `rng` to seed the scan's own noise
-    /// stream ([`super::rng`]); with none on, `rng` is not touched.
+    /// stream (xoshiro256++, seeded by SplitMix64); with none on, `rng` is not touched.
     pub fn measure<R: Rng + ?Sized>(
         &self,
         hits: &[CastHit],

@@ -3,7 +3,7 @@
 use crate::plane::MaterialId;
 use scanbench_types::{HitKind, Point2};
 
-/// Handle of a mover returned by [`World::add_disc`] and friends.
+/// Handle of a mover returned by [`World::add_disc`](super::World::add_disc) and friends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct MoverId(pub u32);
 
@@ -56,7 +56,7 @@ pub struct MoverPart {
 /// Where a collider came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ColliderSource {
-    /// `scene.shapes[shape]` (or primitive `shape` of [`World::from_planar`]).
+    /// `scene.shapes[shape]` (or primitive `shape` of [`World::from_planar`](super::World::from_planar)).
     Static {
         /// Index of the shape.
         shape: usize,
