@@ -218,15 +218,19 @@ impl Lidar {
         if scan.frame_id != self.cfg.frame_id {
             *scan = self.empty_scan(stamp_s);
         }
-        self.measure_with(&buf.hits, rng, &mut buf.noise, &mut scan.ranges, &mut scan.intensities);
+        // The truth is written by the noise model's first pass over the hits.
+        let (hits, noise, truth) = (&buf.hits, &mut buf.noise, &mut buf.truth.beams);
+        self.measure_impl::<_, true>(
+            hits,
+            rng,
+            noise,
+            &mut scan.ranges,
+            &mut scan.intensities,
+            truth,
+        );
         if !sensor_in_world.is_finite() {
             scan.ranges.iter_mut().for_each(|r| *r = f32::NAN);
         }
-        buf.truth.beams.clear();
-        buf.truth.beams.extend(buf.hits.iter().map(|h| BeamTruth {
-            range_m: if h.label == HitKind::Nothing { f32::INFINITY } else { h.range_m as f32 },
-            hit: h.label,
-        }));
     }
 
     /// The noise model alone: exact `hits` to measured `ranges` (and `intensities` when the
@@ -268,6 +272,20 @@ impl Lidar {
         ranges: &mut Vec<f32>,
         intensities: &mut Vec<f32>,
     ) {
+        self.measure_impl::<_, false>(hits, rng, scratch, ranges, intensities, &mut Vec::new());
+    }
+
+    /// [`Lidar::measure_with`], and with `TRUTH` each beam's exact truth written to `truth`
+    /// in the same pass over the hits that reads their ranges.
+    fn measure_impl<R: Rng + ?Sized, const TRUTH: bool>(
+        &self,
+        hits: &[CastHit],
+        rng: &mut R,
+        scratch: &mut NoiseScratch,
+        ranges: &mut Vec<f32>,
+        intensities: &mut Vec<f32>,
+        truth: &mut Vec<BeamTruth>,
+    ) {
         let seed = if self.cfg.noise.is_random() { rng.next_u64() } else { 0 };
         let n = hits.len();
         // Every pass writes each element it reads later: no need to clear.
@@ -282,17 +300,21 @@ impl Lidar {
         ] {
             v.resize(n, 0.0);
         }
+        if TRUTH {
+            const NOTHING: BeamTruth = BeamTruth { range_m: f32::INFINITY, hit: HitKind::Nothing };
+            truth.resize(n, NOTHING);
+        }
         #[cfg(target_arch = "x86_64")]
         let avx2 = std::arch::is_x86_feature_detected!("avx2");
         #[cfg(target_arch = "x86_64")]
         if avx2 {
             // SAFETY: the CPU supports AVX2, checked just above.
-            unsafe { self.surfaces_avx2(hits, s) };
+            unsafe { self.surfaces_avx2::<TRUTH>(hits, s, truth) };
         } else {
-            self.surfaces(hits, s);
+            self.surfaces::<TRUTH>(hits, s, truth);
         }
         #[cfg(not(target_arch = "x86_64"))]
-        self.surfaces(hits, s);
+        self.surfaces::<TRUTH>(hits, s, truth);
         self.draws(seed, s);
         #[cfg(target_arch = "x86_64")]
         if avx2 {
@@ -306,8 +328,13 @@ impl Lidar {
     /// [`Lidar::surfaces`] compiled for AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn surfaces_avx2(&self, hits: &[CastHit], s: &mut NoiseScratch) {
-        self.surfaces(hits, s);
+    fn surfaces_avx2<const TRUTH: bool>(
+        &self,
+        hits: &[CastHit],
+        s: &mut NoiseScratch,
+        truth: &mut [BeamTruth],
+    ) {
+        self.surfaces::<TRUTH>(hits, s, truth);
     }
 
     /// [`Lidar::readings`] compiled for AVX2.
@@ -323,27 +350,44 @@ impl Lidar {
         self.readings(hits, s, ranges, intensities);
     }
 
-    /// The first array passes: exact ranges, depth edges, each surface's dropout probability
-    /// and σ (scratch already sized to `hits`).
+    /// The first array passes: exact ranges (and with `TRUTH` each beam's truth, `truth`
+    /// already sized to `hits`), depth edges, each surface's dropout probability and σ
+    /// (scratch already sized to `hits`).
     #[inline(always)]
-    fn surfaces(&self, hits: &[CastHit], s: &mut NoiseScratch) {
+    fn surfaces<const TRUTH: bool>(
+        &self,
+        hits: &[CastHit],
+        s: &mut NoiseScratch,
+        truth: &mut [BeamTruth],
+    ) {
         let noise = &self.cfg.noise;
         let n = hits.len();
         let range = &mut s.range[..n];
+        let truth: &mut [BeamTruth] = if TRUTH { &mut truth[..n] } else { &mut [] };
+        // The exact range of hit `i` ("nothing" reads +inf whatever the caster wrote), and its
+        // truth.
+        let mut exact = |i: usize, h: &CastHit| {
+            let r = if matches!(h.label, HitKind::Nothing) { f64::INFINITY } else { h.range_m };
+            if TRUTH {
+                truth[i] = BeamTruth { range_m: r as f32, hit: h.label };
+            }
+            r
+        };
         if noise.dropout.is_some() {
             // One pass over the hits: the range, and each beam's incidence and material terms
             // gathered, so that the dropout passes below have no lookup (they vectorise).
             s.cos.resize(n, 0.0);
             s.surface.resize(n, Surface::default());
             let (cos, surface) = (&mut s.cos[..n], &mut s.surface[..n]);
-            for (((r, c), sf), h) in range.iter_mut().zip(cos).zip(surface).zip(hits) {
-                *r = if matches!(h.label, HitKind::Nothing) { f64::INFINITY } else { h.range_m };
+            let each = range.iter_mut().zip(cos).zip(surface).zip(hits).enumerate();
+            for (i, (((r, c), sf), h)) in each {
+                *r = exact(i, h);
                 *c = h.incidence_cos as f64;
                 *sf = self.response(h.material).surface;
             }
         } else {
-            for (r, h) in range.iter_mut().zip(hits) {
-                *r = if matches!(h.label, HitKind::Nothing) { f64::INFINITY } else { h.range_m };
+            for (i, (r, h)) in range.iter_mut().zip(hits).enumerate() {
+                *r = exact(i, h);
             }
         }
         let range = &s.range[..n];

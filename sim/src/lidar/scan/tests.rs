@@ -257,6 +257,52 @@ fn scan_into_reuses_buffers_and_matches_scan() {
 }
 
 #[test]
+fn truth_is_the_exact_hits_with_any_noise_and_buffers_of_any_size() {
+    // A caster that writes a finite range on its "nothing" beams: truth reads +inf there.
+    struct Odd;
+    impl Caster for Odd {
+        fn cast_scan(&mut self, _: Pose2, beams: &BeamTable, _: f64, out: &mut Vec<CastHit>) {
+            out.clear();
+            out.extend((0..beams.len()).map(|i| CastHit {
+                range_m: 0.5 + 0.01 * i as f64,
+                label: if i % 5 == 0 { HitKind::Nothing } else { HitKind::LeftLeg { person: 3 } },
+                material: 0,
+                incidence_cos: 0.9,
+            }));
+        }
+    }
+    let full = LidarConfig::urg_04lx();
+    let mut buf = ScanBuffers::default();
+    for (k, cfg) in [
+        full.clone(),
+        LidarConfig { noise: NoiseConfig::off(), ..full.clone() },
+        LidarConfig { noise: NoiseConfig { dropout: None, ..full.noise }, ..full.clone() },
+        LidarConfig::s3000(),
+        full,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let lidar = Lidar::new(cfg).unwrap();
+        lidar.scan_into(&mut Odd, Pose2::IDENTITY, 0.0, &mut rng(), &mut buf);
+        let beams = &buf.truth.beams;
+        assert_eq!(beams.len(), lidar.config().beams, "config {k}");
+        for (i, t) in beams.iter().enumerate() {
+            if i % 5 == 0 {
+                assert_eq!((t.range_m, t.hit), (f32::INFINITY, HitKind::Nothing), "{k}: {i}");
+            } else {
+                let want = (0.5 + 0.01 * i as f64) as f32;
+                assert_eq!((t.range_m, t.hit), (want, HitKind::LeftLeg { person: 3 }), "{k}: {i}");
+            }
+        }
+    }
+    // A non-finite pose: no cast, every beam "nothing".
+    let lidar = Lidar::new(LidarConfig::urg_04lx()).unwrap();
+    lidar.scan_into(&mut Odd, Pose2::new(f64::NAN, 0.0, 0.0), 0.0, &mut rng(), &mut buf);
+    assert!(buf.truth.beams.iter().all(|t| t.hit == HitKind::Nothing && t.range_m.is_infinite()));
+}
+
+#[test]
 fn noise_scratch_carries_nothing_between_scans() {
     // One scratch through sensors with different terms on and different beam counts, each
     // result compared with a fresh scratch's for the same rng state.
