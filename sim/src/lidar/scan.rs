@@ -252,12 +252,12 @@ impl Lidar {
     /// Only the draws are sequential, so the model runs in passes: what does not depend on
     /// them (exact ranges, depth edges, each beam's dropout probability and σ at its exact
     /// range) in loops over arrays, then one loop that makes the draws in beam order, then
-    /// quantisation, limits and intensities over arrays again. The draw loop is bound by its
-    /// instruction count (about 65 a beam, 30 of them the two draws), so it has no call on its
-    /// common path and inlines the first step of `rand_distr`'s ziggurat. Each beam makes the same draws in the same order as the
-    /// one-beam-at-a-time model of [`super::noise`]: mixing (one draw on a depth edge, a second
-    /// when it mixes), dropout (one, a second for `NaN` when `nan_fraction > 0`), Gaussian
-    /// noise (when the reading survived).
+    /// quantisation, limits and intensities over arrays again. Each beam makes the same draws
+    /// in the same order as the one-beam-at-a-time model of [`super::noise`]: mixing (one draw
+    /// on a depth edge, a second when it mixes), dropout (one, a second for `NaN` when
+    /// `nan_fraction > 0`), Gaussian noise (when the reading survived). The draw loop is bound
+    /// by its instruction count (about 65 a beam, 30 of them the two draws), so it has no call
+    /// on its common path and inlines the first step of `rand_distr`'s ziggurat.
     ///
     /// The array passes are compiled for AVX2 where the CPU has it (no FMA: every operation
     /// rounds as in the SSE2 build, so the bits are the same). The draw loop is not: there
