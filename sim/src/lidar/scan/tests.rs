@@ -432,11 +432,16 @@ fn measure_one_beam_at_a_time<R: rand::Rng>(
 #[test]
 fn passes_reproduce_the_one_beam_at_a_time_model_bit_for_bit() {
     use rand::RngExt;
-    let mut materials: Vec<Material> = Scene::builtin("leon_home_apartment").unwrap().materials;
-    let mut odd = Material::neutral("odd");
-    odd.dropout_grazing_exponent = 2.5; // not an integer: the powf path
-    odd.dropout_grazing = 0.9;
-    materials.push(odd);
+    let apartment: Vec<Material> = Scene::builtin("leon_home_apartment").unwrap().materials;
+    let extra = |name: &str, exponent: f64| {
+        let mut m = Material::neutral(name);
+        (m.dropout_grazing_exponent, m.dropout_grazing) = (exponent, 0.9);
+        [apartment.clone(), vec![m]].concat()
+    };
+    // Integer exponents up to 4 (the power in three squarings) and up to 16 (in five), and one
+    // exponent that is not an integer (the `powf` path): (materials, squarings or None).
+    let material_sets =
+        [(apartment.clone(), Some(3)), (extra("steep", 16.0), Some(5)), (extra("odd", 2.5), None)];
     let mut cfgs = vec![LidarConfig::urg_04lx(), LidarConfig::s3000(), LidarConfig::utm_30lx()];
     let base = LidarConfig::urg_04lx();
     let (full, off) = (base.noise, NoiseConfig::off());
@@ -456,8 +461,15 @@ fn passes_reproduce_the_one_beam_at_a_time_model_bit_for_bit() {
     }
     let mut scratch = NoiseScratch::default();
     let mut g = StdRng::seed_from_u64(11);
-    for (k, cfg) in cfgs.into_iter().enumerate() {
-        let lidar = Lidar::new(cfg).unwrap().with_materials(&materials);
+    let runs = material_sets.iter().enumerate();
+    for ((set, (materials, squarings)), (k, cfg)) in
+        runs.flat_map(|set| cfgs.iter().enumerate().map(move |c| (set, c)))
+    {
+        let lidar = Lidar::new(cfg.clone()).unwrap().with_materials(materials);
+        assert_eq!(lidar.integer_exponents, squarings.is_some());
+        if let Some(steps) = squarings {
+            assert_eq!(lidar.exponent_steps, *steps);
+        }
         for scan in 0..20 {
             // Runs of similar ranges with jumps, gaps with no return, materials beyond the table.
             let n = lidar.config().beams;
@@ -479,15 +491,15 @@ fn passes_reproduce_the_one_beam_at_a_time_model_bit_for_bit() {
                     }
                 })
                 .collect();
-            let seed = 1000 * k as u64 + scan;
+            let seed = 1000 * k as u64 + 100 * set as u64 + scan;
             let (want_r, want_i) =
                 measure_one_beam_at_a_time(&lidar, &hits, &mut StdRng::seed_from_u64(seed));
             let (mut got_r, mut got_i) = (Vec::new(), Vec::new());
             let mut rng = StdRng::seed_from_u64(seed);
             lidar.measure_with(&hits, &mut rng, &mut scratch, &mut got_r, &mut got_i);
             let b = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            assert_eq!(b(&got_r), b(&want_r), "config {k}, scan {scan}: ranges");
-            assert_eq!(b(&got_i), b(&want_i), "config {k}, scan {scan}: intensities");
+            assert_eq!(b(&got_r), b(&want_r), "materials {set}, config {k}, scan {scan}: ranges");
+            assert_eq!(b(&got_i), b(&want_i), "materials {set}, config {k}, scan {scan}");
         }
     }
 }
