@@ -10,7 +10,6 @@
 use super::rng::NoiseRng;
 use rand::TryRng;
 use rand_distr::{Distribution, StandardNormal};
-use std::borrow::BorrowMut;
 use std::convert::Infallible;
 
 /// Layer edges of the normal ziggurat (rand_distr's `ZIG_NORM_X`, digits as generated there).
@@ -108,18 +107,18 @@ pub(crate) fn normal_after_first(first: u64, mut rest: NoiseRng) -> (f64, NoiseR
 }
 
 /// Replays `first`, then continues with `rest`.
-struct Replay<R> {
+struct Replay<'a> {
     first: Option<u64>,
-    rest: R,
+    rest: &'a mut NoiseRng,
 }
 
-impl<R: BorrowMut<NoiseRng>> TryRng for Replay<R> {
+impl TryRng for Replay<'_> {
     type Error = Infallible;
     fn try_next_u32(&mut self) -> Result<u32, Infallible> {
         Ok((self.try_next_u64()? >> 32) as u32)
     }
     fn try_next_u64(&mut self) -> Result<u64, Infallible> {
-        Ok(self.first.take().unwrap_or_else(|| self.rest.borrow_mut().next()))
+        Ok(self.first.take().unwrap_or_else(|| self.rest.next()))
     }
     fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
         for chunk in dst.chunks_mut(8) {
@@ -140,24 +139,24 @@ mod tests {
         let (mut accepted, n) = (0u64, 1_000_000u64);
         for k in 0..n {
             let bits = draws.next();
-            let mut replay = Replay { first: Some(bits), rest: NoiseRng::from_seed(k) };
+            let mut after = NoiseRng::from_seed(k);
+            let mut replay = Replay { first: Some(bits), rest: &mut after };
             let want: f64 = StandardNormal.sample(&mut replay);
+            let first_taken = replay.first.is_none();
             let (z, mut rest) = normal_after_first(bits, NoiseRng::from_seed(k));
             assert_eq!(z.to_bits(), want.to_bits());
-            assert_eq!(rest.next(), replay.rest.clone().next(), "the same draws taken");
+            assert_eq!(rest.next(), after.clone().next(), "the same draws taken");
             match normal_first_step(bits) {
                 Some(x) => {
                     accepted += 1;
                     assert_eq!(x.to_bits(), want.to_bits(), "bits {bits:#x}");
                     // Accepted on the first draw: rand_distr drew nothing more.
-                    assert!(replay.first.is_none());
-                    let mut again = NoiseRng::from_seed(k);
-                    assert_eq!(replay.rest.next(), again.next());
+                    assert!(first_taken);
+                    assert_eq!(after.next(), NoiseRng::from_seed(k).next());
                 }
                 None => {
                     // rand_distr drew again: the first draw alone did not decide.
-                    let mut untouched = NoiseRng::from_seed(k);
-                    assert_ne!(replay.rest.next(), untouched.next(), "bits {bits:#x}");
+                    assert_ne!(after.next(), NoiseRng::from_seed(k).next(), "bits {bits:#x}");
                 }
             }
         }
