@@ -11,10 +11,18 @@
 //! with all, none or one of the noise terms on, and `.../fast_scan_into_noise_off` the whole
 //! `scan_into` (cast, REP-117 limits, truth) with every term off, so the noisy scan's time can
 //! be split into cast, noise model and bookkeeping.
+//!
+//! `.../rapier_query_pipeline` calibrates the machine against the and
+//! `shared/REFERENCE.md`'s figures, which are for rapier's query pipeline alone (about 9,000
+//! scans/s, 109 µs): a world of only the shapes visible at the scan height (and the legs), no
+//! filter predicate, no normals, no labels, just `cast_ray` per beam. Our `rapier` caster does
+//! more (the height filter, normals, the collider → label lookup), so it is slower.
 
 use criterion::{Criterion, Throughput};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
+use rapier2d::math::Vector as RVec;
+use rapier2d::prelude::Ray;
 use scanbench_sim::cast::fast::FastCaster;
 use scanbench_sim::cast::rapier::RapierCaster;
 use scanbench_sim::cast::reference::ReferenceCaster;
@@ -35,6 +43,8 @@ struct Case {
     name: String,
     scene: Scene,
     world: World,
+    /// Only the shapes visible at `height_m`, and the legs: rapier's query pipeline alone.
+    visible_world: World,
     planar: PlanarScene,
     height_m: f64,
     poses: Vec<Pose2>,
@@ -73,12 +83,17 @@ fn winding_number(planar: &PlanarScene, p: Point2) -> i32 {
 
 fn case(name: &str, legs: bool) -> Case {
     let scene = Scene::builtin(name).expect("builtin scene");
-    let mut world = World::new(&scene).expect("builtin world");
-    if legs {
-        add_legs(&mut world, &scene);
-    }
     let mount = scene.sensor_mounts.first();
     let height_m = mount.map_or(0.2, |m| m.height_m);
+    let mut world = World::new(&scene).expect("builtin world");
+    let mut visible = scene.clone();
+    visible.shapes.retain(|s| s.visible_at(height_m));
+    let mut visible_world = World::new(&visible).expect("builtin world");
+    if legs {
+        add_legs(&mut world, &scene);
+        add_legs(&mut visible_world, &scene);
+    }
+    visible_world.sync();
     let sensor_in_base = mount.map_or(Pose2::IDENTITY, |m| m.pose_in_base);
     let planar = world.planar_at(height_m);
     let mut poses: Vec<Pose2> =
@@ -93,7 +108,7 @@ fn case(name: &str, legs: bool) -> Case {
     }
     poses.truncate(POSES);
     let name = if legs { format!("{name}_8legs") } else { name.to_string() };
-    Case { name, scene, world, planar, height_m, poses }
+    Case { name, scene, world, visible_world, planar, height_m, poses }
 }
 
 /// Benchmarks `caster` cycling through the case's poses.
@@ -132,6 +147,7 @@ pub fn group(c: &mut Criterion) {
             bench_caster(&mut g, format!("{prefix}/fast"), &mut fast, &exact, &case.poses);
             let mut rapier = RapierCaster::new(&mut case.world, case.height_m);
             bench_caster(&mut g, format!("{prefix}/rapier"), &mut rapier, &exact, &case.poses);
+            bench_query_pipeline(&mut g, &prefix, case, &exact);
             let mut reference = ReferenceCaster::new(&case.planar);
             bench_caster(
                 &mut g,
@@ -148,6 +164,48 @@ pub fn group(c: &mut Criterion) {
         }
     }
     g.finish();
+}
+
+/// Rapier's query pipeline alone (see the module docs): `cast_ray` per beam on the world of the
+/// visible shapes, the range kept as f32.
+fn bench_query_pipeline(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    prefix: &str,
+    case: &Case,
+    lidar: &Lidar,
+) {
+    let (beams, max_range_m) = (lidar.beam_table(), lidar.config().range_max_m);
+    let pipeline = case.visible_world.physics().query_pipeline();
+    let max_toi = max_range_m.min(f64::from(f32::MAX)) as f32;
+    let cast = |pose: Pose2, ranges: &mut [f32]| {
+        let origin = RVec::new(pose.x_m as f32, pose.y_m as f32);
+        let (s, c) = pose.yaw_rad.sin_cos();
+        for ((range, &bc), &bs) in ranges.iter_mut().zip(beams.cos()).zip(beams.sin()) {
+            let dir = RVec::new((c * bc - s * bs) as f32, (s * bc + c * bs) as f32);
+            let hit = pipeline.cast_ray(&Ray::new(origin, dir), max_toi, false);
+            *range = hit.map_or(f32::INFINITY, |(_, t)| t);
+        }
+    };
+    let mut ranges = vec![f32::INFINITY; beams.len()];
+    // The same ranges as our rapier caster on the whole world, or the calibration means nothing.
+    let mut full = RapierCaster::try_from_synced(&case.world, case.height_m).expect("world synced");
+    let mut hits = Vec::new();
+    for &pose in &case.poses {
+        cast(pose, &mut ranges);
+        full.cast_scan(pose, beams, max_range_m, &mut hits);
+        for (k, (&r, hit)) in ranges.iter().zip(&hits).enumerate() {
+            let r = if f64::from(r) <= max_range_m { f64::from(r) } else { f64::INFINITY };
+            assert_eq!(r, hit.range_m, "{prefix}: beam {k} from {pose:?}");
+        }
+    }
+    let mut k = 0;
+    g.bench_function(format!("{prefix}/rapier_query_pipeline"), |b| {
+        b.iter(|| {
+            k = (k + 1) % case.poses.len();
+            cast(black_box(case.poses[k]), &mut ranges);
+            black_box(&ranges);
+        })
+    });
 }
 
 /// The fast caster when the legs move every scan: `set_scene` (segments unchanged, discs new)
