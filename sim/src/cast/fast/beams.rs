@@ -122,13 +122,17 @@ impl BeamCache {
             return BeamSpans { last, turn: f32::INFINITY };
         };
         let inv_inc = 1.0 / increment_rad;
-        out.extend(lo_rad.iter().zip(span_rad).map(move |(&lo, &span)| {
+        // A plain loop over a resized `out`, not `Vec::extend`, whose `fold` LLVM did not
+        // inline into the caster's AVX2 build.
+        let n = lo_rad.len().min(span_rad.len());
+        out.resize(n, all);
+        for ((o, &lo), &span) in out.iter_mut().zip(&lo_rad[..n]).zip(&span_rad[..n]) {
             let start = wrap_turn(lo - angle_min_rad - HINT_PAD_RAD);
             let width = span + 2.0 * HINT_PAD_RAD;
             // NaN fails every comparison: a non-finite interval covers everything.
             let bounded = (0.0..TAU).contains(&start) & (width < TAU);
-            if bounded { [start * inv_inc, (start + width) * inv_inc] } else { all }
-        }));
+            *o = if bounded { [start * inv_inc, (start + width) * inv_inc] } else { all };
+        }
         BeamSpans { last, turn: TAU * inv_inc }
     }
 }

@@ -113,6 +113,7 @@ impl Frame {
 
     /// What the final pass needs for primitive `id` (`None` for no primitive), computed on
     /// demand: only winners need it. `sin_cos` is the sensor yaw's.
+    #[inline(always)]
     pub fn resolve(&self, id: u32, segs: &SceneSegments, sin_cos: (f64, f64)) -> Option<Resolve> {
         let (s, c) = sin_cos;
         match self.kept.get(id as usize) {
