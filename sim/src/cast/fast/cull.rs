@@ -165,9 +165,8 @@ impl Frame {
     fn measure_segments(&mut self, segs: &SceneSegments, pose: Pose2, max_range_m: f64) -> bool {
         let n = segs.ax.len();
         let (px, py) = (pose.x_m, pose.y_m);
-        self.cross.clear();
+        // Resized, not cleared: every entry is overwritten below.
         self.cross.resize(n, 0.0);
-        self.dist2.clear();
         self.dist2.resize(n, 0.0);
         let (cross, dist2) = (&mut self.cross[..n], &mut self.dist2[..n]);
         let (ax, ay, by) = (&segs.ax[..n], &segs.ay[..n], &segs.by[..n]);
@@ -309,29 +308,30 @@ impl Frame {
     fn schedule(&mut self, beams: &BeamCache) {
         // Angular interval of every primitive: segments from their endpoints (b is
         // counter-clockwise of a), discs from the centre ± the half-angle they subtend.
+        // Every array is resized, not cleared and pushed onto: its old values are all
+        // overwritten, and there is no capacity check or memset per scan.
+        let (ns, nd) = (self.segs.dmin.len(), self.disc_dmin.len());
+        for v in [&mut self.lo, &mut self.span, &mut self.dmin] {
+            v.resize(ns + nd, 0.0);
+        }
+        let (lo_s, lo_d) = self.lo.split_at_mut(ns);
+        let (span_s, span_d) = self.span.split_at_mut(ns);
         atan2_all(&self.segs.ay, &self.segs.ax, &mut self.phi_a);
         atan2_all(&self.segs.by, &self.segs.bx, &mut self.phi_b);
-        self.lo.clear();
-        self.span.clear();
-        self.lo.extend_from_slice(&self.phi_a);
-        self.span.extend(
-            self.phi_a.iter().zip(&self.phi_b).map(
-                |(&lo, &hi)| {
-                    if hi < lo { hi - lo + TAU } else { hi - lo }
-                },
-            ),
-        );
+        for (((lo, span), &a), &b) in lo_s.iter_mut().zip(span_s).zip(&self.phi_a).zip(&self.phi_b)
+        {
+            *lo = a;
+            *span = if b < a { b - a + TAU } else { b - a };
+        }
         atan2_all(&self.disc_y, &self.disc_x, &mut self.phi_a);
         atan2_all(&self.disc_r, &self.disc_tangent, &mut self.phi_b);
-        for ((&centre, &half), &inside) in self.phi_a.iter().zip(&self.phi_b).zip(&self.disc_inside)
-        {
-            let (lo, span) = if inside { (-PI, TAU) } else { (centre - half, 2.0 * half) };
-            self.lo.push(lo);
-            self.span.push(span);
+        let halves = self.phi_a.iter().zip(&self.phi_b).zip(&self.disc_inside);
+        for ((lo, span), ((&centre, &half), &inside)) in lo_d.iter_mut().zip(span_d).zip(halves) {
+            (*lo, *span) = if inside { (-PI, TAU) } else { (centre - half, 2.0 * half) };
         }
-        self.dmin.clear();
-        self.dmin.extend_from_slice(&self.segs.dmin);
-        self.dmin.extend_from_slice(&self.disc_dmin);
+        let (dmin_s, dmin_d) = self.dmin.split_at_mut(ns);
+        dmin_s.copy_from_slice(&self.segs.dmin);
+        dmin_d.copy_from_slice(&self.disc_dmin);
         let spans = beams.beam_spans(&self.lo, &self.span, &mut self.spans);
         let far = self.dmin.iter().fold(0.0f32, |m, &d| if d > m { d } else { m });
         let scale = if far > 0.0 && far.is_finite() { BUCKETS as f32 / far } else { 0.0 };
@@ -376,7 +376,6 @@ impl Frame {
             (*c0, *c1) = (total, total + counts.0);
             total += counts.0 + counts.1;
         }
-        self.order.clear();
         self.order.resize(n, 0);
         for (i, (a, b)) in first.iter().zip(second).enumerate() {
             let slot = &mut start[0][a.bucket as usize];

@@ -92,9 +92,9 @@ pub(super) fn resolve(
     out: &mut Vec<CastHit>,
 ) {
     let n = beams.len();
-    zb.owners.clear();
-    for chunk in &zb.chunks {
-        zb.owners.extend_from_slice(&chunk.owner);
+    zb.owners.resize(zb.chunks.len() * CHUNK, NO_OWNER);
+    for (owners, chunk) in zb.owners.chunks_exact_mut(CHUNK).zip(&zb.chunks) {
+        owners.copy_from_slice(&chunk.owner);
     }
     out.resize(n, CastHit::NONE);
     let job = Job { beams, frame, segments, sin_cos: pose.yaw_rad.sin_cos(), max_range_m };
