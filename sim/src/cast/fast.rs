@@ -26,8 +26,8 @@
 //!    compiled for AVX2 when the CPU has it: one runtime check per scan, everything below it inlined (no FMA, so bit-identical results).
 //! 5. **Polynomial `atan2`** (`fast::atan`) for the interval hints, padded by 50× its error.
 //! 6. **Front to back** with chunk skipping: primitives ordered (a counting sort) by a lower
-//!    bound of their distance; a chunk whose beams are all nearer than that bound is skipped,
-//!    and so is a whole primitive whose chunks all are (exact either way).
+//!    bound of their distance; a chunk whose beams are all nearer than that bound is skipped
+//!    (exact either way: a skipped chunk could not have changed).
 //! 7. **Exact ranges**: the z-buffer decides the winner in f32; its range and incidence are then
 //!    recomputed in f64 from the world-frame edge vector (discs from the perpendicular offset),
 //!    once per run of beams with the same winner, so reported ranges carry f64 accuracy, not

@@ -59,13 +59,13 @@ fn select(m: u32, a: f32, b: f32) -> f32 {
     f32::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
 }
 
-/// Merges segment `seg` (primitive `id`) into one chunk; returns the chunk's new largest depth.
+/// Merges segment `seg` (primitive `id`) into one chunk.
 ///
 /// A beam `d` hits iff it lies in the cone from `a` to `b`: `d × a <= 0 < d × b`. The corner
 /// shared by two consecutive edges is `a` of one and `b` of the other, and both evaluate the
 /// same expression on the same bits, so exactly one of them claims a beam through it.
 #[inline(always)]
-pub(super) fn segment_chunk(dirs: &ChunkDirs, z: &mut Depth, seg: &SegmentLanes, id: u32) -> f32 {
+pub(super) fn segment_chunk(dirs: &ChunkDirs, z: &mut Depth, seg: &SegmentLanes, id: u32) {
     let mut new = *z;
     for j in 0..CHUNK {
         let (c, s) = (dirs.cos[j], dirs.sin[j]);
@@ -80,11 +80,11 @@ pub(super) fn segment_chunk(dirs: &ChunkDirs, z: &mut Depth, seg: &SegmentLanes,
     write_back(z, new)
 }
 
-/// Merges disc `disc` (primitive `id`) into one chunk; returns the chunk's new largest depth.
+/// Merges disc `disc` (primitive `id`) into one chunk.
 ///
 /// Near crossing `proj - h`, or the far one `proj + h` when the sensor is inside the disc.
 #[inline(always)]
-pub(super) fn disc_chunk(dirs: &ChunkDirs, z: &mut Depth, disc: &DiscLanes, id: u32) -> f32 {
+pub(super) fn disc_chunk(dirs: &ChunkDirs, z: &mut Depth, disc: &DiscLanes, id: u32) {
     let mut new = *z;
     for j in 0..CHUNK {
         let (c, s) = (dirs.cos[j], dirs.sin[j]);
@@ -101,7 +101,7 @@ pub(super) fn disc_chunk(dirs: &ChunkDirs, z: &mut Depth, disc: &DiscLanes, id: 
     write_back(z, new)
 }
 
-/// Stores a chunk's merged depths and owners over the old ones; returns its largest depth.
+/// Stores a chunk's merged depths and owners over the old ones.
 ///
 /// The fence (no instruction: it only stops the compiler moving memory accesses across it)
 /// keeps the stores plain. Without it LLVM 22 folds "the new value where `hit`, the loaded old
@@ -110,22 +110,16 @@ pub(super) fn disc_chunk(dirs: &ChunkDirs, z: &mut Depth, disc: &DiscLanes, id: 
 /// cannot be forwarded from it: on a Zen 3 they held about 14 % of the cast's `perf` samples
 /// (URG-04LX, apartment), and the cast takes 0.85× the time without them (session 17).
 #[inline(always)]
-fn write_back(z: &mut Depth, new: Depth) -> f32 {
+fn write_back(z: &mut Depth, new: Depth) {
     compiler_fence(Ordering::SeqCst);
     *z = new;
-    chunk_max(&z.depth)
 }
 
-/// Largest lane, by halving (vectorises; depths are never NaN).
+/// Whether any depth of a chunk is at or beyond `d`. If none is, every beam of the chunk is
+/// already nearer than a primitive whose distance bound is `d`, and the primitive cannot
+/// change it. One compare and a `vtestps` in the AVX2 build; it replaced a largest depth per
+/// chunk, kept up to date after every fill by a reduction (0.98× the cast's time, session 19).
 #[inline(always)]
-fn chunk_max(depth: &[f32; CHUNK]) -> f32 {
-    let mut h = *depth;
-    let mut n = CHUNK;
-    while n > 1 {
-        n /= 2;
-        for j in 0..n {
-            h[j] = if h[j] > h[j + n] { h[j] } else { h[j + n] };
-        }
-    }
-    h[0]
+pub(super) fn reaches(depth: &[f32; CHUNK], d: f32) -> bool {
+    depth.iter().fold(0, |m, &x| m | mask(x >= d)) != 0
 }

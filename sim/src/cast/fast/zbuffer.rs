@@ -3,7 +3,7 @@
 
 use super::beams::BeamCache;
 use super::cull::{Frame, Resolve};
-use super::kernel::{Depth, disc_chunk, lane_mask, segment_chunk};
+use super::kernel::{Depth, disc_chunk, lane_mask, reaches, segment_chunk};
 use super::{CHUNK, SceneSegments};
 use crate::cast::CastHit;
 use scanbench_types::Pose2;
@@ -16,8 +16,6 @@ pub(super) const NO_OWNER: u32 = u32::MAX;
 pub(super) struct ZBuffer {
     /// Depth and owner per lane, by chunk.
     chunks: Vec<Depth>,
-    /// Largest depth per chunk.
-    chunk_max: Vec<f32>,
     /// Owners flattened, for the final pass.
     owners: Vec<u32>,
 }
@@ -34,43 +32,36 @@ impl ZBuffer {
         if let (Some(last), true) = (self.chunks.last_mut(), tail != 0) {
             last.depth[tail..].fill(0.0);
         }
-        self.chunk_max.clear();
-        self.chunk_max.resize(beams.chunks(), init_m);
     }
 }
 
-/// Every work item against the chunks it spans, front to back, skipping chunks (and whole
-/// items) already nearer than the item's distance bound. Inlined into the caster's AVX2 or
+/// Every work item against the chunks it spans, front to back, skipping chunks already nearer
+/// than the item's distance bound. Inlined into the caster's AVX2 or
 /// generic build (see [`super::FastCaster`]).
 #[inline(always)]
 pub(super) fn fill(beams: &BeamCache, frame: &Frame, zb: &mut ZBuffer) {
-    fill_generic(beams, frame, &mut zb.chunks[..], &mut zb.chunk_max[..]);
+    fill_generic(beams, frame, &mut zb.chunks[..]);
 }
 
 #[inline(always)]
-fn fill_generic(beams: &BeamCache, frame: &Frame, z: &mut [Depth], chunk_max: &mut [f32]) {
+fn fill_generic(beams: &BeamCache, frame: &Frame, z: &mut [Depth]) {
     let first_disc = frame.segment_count();
     for w in frame.work() {
         let range = w.first_chunk as usize..w.last_chunk as usize + 1;
-        let maxima = &mut chunk_max[range.clone()];
-        // Everything it spans is already nearer: skip the whole item with one test.
-        let far = maxima.iter().fold(0.0f32, |m, &x| if x > m { x } else { m });
-        if far < w.dmin {
-            continue;
-        }
-        let chunks = beams.dirs[range.clone()].iter().zip(&mut z[range]).zip(maxima);
+        // A chunk whose beams are all nearer than the item's distance bound is skipped.
+        let chunks = beams.dirs[range.clone()].iter().zip(&mut z[range]);
         if w.id < first_disc {
             let seg = frame.segment_lanes(w.id);
-            for ((dirs, z), m) in chunks {
-                if *m >= w.dmin {
-                    *m = segment_chunk(dirs, z, &seg, w.id);
+            for (dirs, z) in chunks {
+                if reaches(&z.depth, w.dmin) {
+                    segment_chunk(dirs, z, &seg, w.id);
                 }
             }
         } else {
             let disc = frame.discs[(w.id - first_disc) as usize];
-            for ((dirs, z), m) in chunks {
-                if *m >= w.dmin {
-                    *m = disc_chunk(dirs, z, &disc, w.id);
+            for (dirs, z) in chunks {
+                if reaches(&z.depth, w.dmin) {
+                    disc_chunk(dirs, z, &disc, w.id);
                 }
             }
         }
