@@ -89,18 +89,31 @@ impl BeamTable {
 }
 
 /// The exact first hit of one beam.
+///
+/// `repr(C)`, so that the fast caster can write one in three 8-byte stores instead of five
+/// (the layout is asserted below).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct CastHit {
     /// Distance from the sensor origin, metres; `f64::INFINITY` when nothing is within range.
     pub range_m: f64,
     /// What was hit ([`HitKind::Nothing`] for no hit).
     pub label: HitKind,
-    /// Material of the surface hit (meaningless for no hit).
-    pub material: MaterialId,
     /// `|cos|` of the angle between the beam and the surface normal (1 = head-on, 0 = grazing);
     /// 0 for no hit.
     pub incidence_cos: f32,
+    /// Material of the surface hit (meaningless for no hit).
+    pub material: MaterialId,
 }
+
+// The layout `fast::zbuffer::HitWords` writes: range, label, incidence, material, padding.
+const _: () = {
+    assert!(std::mem::size_of::<CastHit>() == 24 && std::mem::align_of::<CastHit>() == 8);
+    assert!(std::mem::offset_of!(CastHit, range_m) == 0);
+    assert!(std::mem::offset_of!(CastHit, label) == 8 && std::mem::size_of::<HitKind>() == 8);
+    assert!(std::mem::offset_of!(CastHit, incidence_cos) == 16);
+    assert!(std::mem::offset_of!(CastHit, material) == 20);
+};
 
 impl CastHit {
     /// No return within range.

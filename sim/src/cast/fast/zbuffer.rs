@@ -7,6 +7,7 @@ use super::kernel::{Depth, disc_chunk, lane_mask, reaches, segment_chunk};
 use super::{CHUNK, SceneSegments};
 use crate::cast::CastHit;
 use scanbench_types::Pose2;
+use std::mem::MaybeUninit;
 
 /// Sentinel owner: no primitive hit this beam.
 pub(super) const NO_OWNER: u32 = u32::MAX;
@@ -186,6 +187,7 @@ fn per_beam(
 ) -> bool {
     let len = cos.len().min(sin.len()).min(out.len());
     let blocks = len / LANES * LANES;
+    let words = HitWords::new(&template);
     let mut flags = [0u64; LANES];
     for o in (0..blocks).step_by(LANES) {
         let (c, s) = (&cos[o..o + LANES], &sin[o..o + LANES]);
@@ -198,14 +200,92 @@ fn per_beam(
             flags[j] |= outside(x);
         }
         for (j, hit) in out[o..o + LANES].iter_mut().enumerate() {
-            *hit = CastHit { range_m: rb[j], incidence_cos: ib[j], ..template };
+            words.write(hit, rb[j], ib[j]);
         }
     }
     let mut flag = flags.iter().fold(0, |f, &x| f | x);
     for j in blocks..len {
         let (x, y) = beam(cos[j], sin[j]);
-        out[j] = CastHit { range_m: x, incidence_cos: y, ..template };
+        words.write(&mut out[j], x, y);
         flag |= outside(x);
     }
     flag != 0
+}
+
+/// A run's template hit, ready to be written in three 8-byte stores: the range, the label
+/// (copied as it is), the incidence with the material. Written field by field, a hit took
+/// five stores (the label as two), and the final pass was bound by them: 0.95× the cast's
+/// time in three (session 19).
+#[derive(Clone, Copy)]
+struct HitWords {
+    label: MaybeUninit<u64>,
+    /// The material's bytes where they go in the third word (the incidence's are zero).
+    material: u64,
+}
+
+/// `bytes` at `offset` of an 8-byte word, native byte order, the rest zero.
+#[inline(always)]
+fn word_with(bytes: &[u8], offset: usize) -> u64 {
+    let mut word = [0u8; 8];
+    word[offset..offset + bytes.len()].copy_from_slice(bytes);
+    u64::from_ne_bytes(word)
+}
+
+impl HitWords {
+    #[inline(always)]
+    fn new(template: &CastHit) -> Self {
+        // SAFETY: `CastHit` is `repr(C)` with its 8-byte `label` at offset 8 (asserted next
+        // to it), so the read is in bounds and aligned; read as `MaybeUninit`, any padding
+        // inside `HitKind` is only copied, never looked at.
+        let label = unsafe {
+            std::ptr::read(
+                (template as *const CastHit).cast::<u8>().add(8).cast::<MaybeUninit<u64>>(),
+            )
+        };
+        Self { label, material: word_with(&template.material.to_ne_bytes(), 4) }
+    }
+
+    /// `*hit` = the template with `range_m` and `incidence_cos`.
+    #[inline(always)]
+    fn write(&self, hit: &mut CastHit, range_m: f64, incidence_cos: f32) {
+        let tail = word_with(&incidence_cos.to_ne_bytes(), 0) | self.material;
+        let words = [MaybeUninit::new(range_m.to_bits()), self.label, MaybeUninit::new(tail)];
+        // SAFETY: `CastHit` is `repr(C)`, 24 bytes, align 8, with `range_m` at offset 0,
+        // `label` at 8, `incidence_cos` at 16 and `material` at 20, then two padding bytes
+        // (asserted next to it). The words hold exactly those fields' bytes in native order,
+        // the label's copied from a valid hit, so `*hit` is a valid `CastHit` afterwards.
+        unsafe { std::ptr::write((hit as *mut CastHit).cast::<[MaybeUninit<u64>; 3]>(), words) };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use scanbench_types::HitKind;
+
+    #[test]
+    fn hit_words_write_the_template_with_range_and_incidence() {
+        let labels = [
+            HitKind::Nothing,
+            HitKind::Wall,
+            HitKind::Furniture,
+            HitKind::LeftLeg { person: 7 },
+            HitKind::RightLeg { person: u32::MAX },
+            HitKind::Pallet { pallet: 3 },
+            HitKind::Object { object: 0x1234_5678 },
+        ];
+        for (k, label) in labels.into_iter().enumerate() {
+            for material in [0, 1, 0x00ff, 0xff00, u16::MAX] {
+                let template = CastHit { range_m: 1.5, label, incidence_cos: 0.25, material };
+                let words = HitWords::new(&template);
+                for (range_m, incidence_cos) in [(2.0, 0.5), (f64::INFINITY, 0.0), (-0.0, 1.0)] {
+                    let mut hit = CastHit::NONE;
+                    words.write(&mut hit, range_m, incidence_cos);
+                    let expected = CastHit { range_m, incidence_cos, ..template };
+                    assert_eq!(hit, expected, "label {k}, material {material}");
+                    assert_eq!(hit.range_m.to_bits(), range_m.to_bits());
+                }
+            }
+        }
+    }
 }
