@@ -66,6 +66,8 @@ pub(super) struct Frame {
     /// distance from the sensor.
     cross: Vec<f64>,
     dist2: Vec<f64>,
+    /// Per scene segment: 1 if it survives culling, else 0.
+    keep: Vec<u64>,
     /// Indices of the segments that survive culling.
     kept: Vec<u32>,
     segs: Visible,
@@ -200,17 +202,24 @@ impl Frame {
         let max_range2 = max_range_m * max_range_m;
         let (cross, dist2, one_sided) = (&self.cross[..n], &self.dist2[..n], &segs.one_sided[..n]);
         let inside = if inside { 0 } else { u64::MAX };
-        self.kept.clear();
-        self.kept.resize(n + 1, 0);
-        let kept = &mut self.kept[..n + 1];
-        let mut k = 0;
+        // The decisions in a pass of their own (lane masks: it vectorises), then the
+        // compaction, which is serial in its count.
+        self.keep.resize(n, 0);
+        let keep = &mut self.keep[..n];
         for i in 0..n {
             let c = cross[i];
             // Back faces only count for two-sided segments or from inside a closed shape.
-            let back_ok = (one_sided[i] & inside) == 0;
-            let facing = (c < 0.0) | ((c > 0.0) & back_ok);
+            let back_ok = lane_mask((one_sided[i] & inside) == 0);
+            let facing = lane_mask(c < 0.0) | (lane_mask(c > 0.0) & back_ok);
+            keep[i] = facing & lane_mask(dist2[i] <= max_range2) & 1;
+        }
+        // Resized, not cleared: entry k is written before it is read.
+        self.kept.resize(n + 1, 0);
+        let kept = &mut self.kept[..n + 1];
+        let mut k = 0;
+        for (i, &keep) in keep.iter().enumerate() {
             kept[k] = i as u32;
-            k += usize::from(facing & (dist2[i] <= max_range2));
+            k += keep as usize;
         }
         self.kept.truncate(k);
     }
