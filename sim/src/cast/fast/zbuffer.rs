@@ -37,8 +37,8 @@ impl ZBuffer {
 }
 
 /// Every work item against the chunks it spans, front to back, skipping chunks already nearer
-/// than the item's distance bound. Inlined into the caster's AVX2 or
-/// generic build (see [`super::FastCaster`]).
+/// than the item's distance bound. Inlined into the caster's AVX2 or generic build (see
+/// [`super::FastCaster`]).
 #[inline(always)]
 pub(super) fn fill(beams: &BeamCache, frame: &Frame, zb: &mut ZBuffer) {
     fill_generic(beams, frame, &mut zb.chunks[..]);
@@ -214,8 +214,8 @@ fn per_beam(
 
 /// A run's template hit, ready to be written in three 8-byte stores: the range, the label
 /// (copied as it is), the incidence with the material. Written field by field, a hit took
-/// five stores (the label as two), and the final pass was bound by them: 0.95× the cast's
-/// time in three (session 19).
+/// five stores (the label as two), and the final pass was bound by them: 0.96× the cast's
+/// time in three (session 19), with the same instruction count.
 #[derive(Clone, Copy)]
 struct HitWords {
     label: MaybeUninit<u64>,
