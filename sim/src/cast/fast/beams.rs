@@ -158,10 +158,14 @@ impl BeamSpans {
         }
         for offset in [0.0, self.turn] {
             let (y0, y1) = (x0 - offset, x1 - offset);
-            let first = ceil_nonneg(y0.max(0.0));
-            let last = (y1.min(self.last as f32) as i32).min(self.last);
-            if y1 >= 0.0 && first <= last {
-                emit(first, last);
+            // Tested before the conversions: the second range (a wrap past a full turn) is
+            // nearly always empty, and this skips it for the price of one predictable branch.
+            if y1 >= 0.0 {
+                let first = ceil_nonneg(y0.max(0.0));
+                let last = (y1.min(self.last as f32) as i32).min(self.last);
+                if first <= last {
+                    emit(first, last);
+                }
             }
         }
     }
