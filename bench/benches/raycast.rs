@@ -35,6 +35,9 @@ use scanbench_types::{HitKind, Point2, Pose2};
 use std::f64::consts::PI;
 use std::hint::black_box;
 
+/// The group every case is benchmarked in.
+type Group<'a> = criterion::BenchmarkGroup<'a, criterion::measurement::WallTime>;
+
 /// Sensor poses per case, cycled through by the iterations.
 const POSES: usize = 16;
 
@@ -113,7 +116,7 @@ fn case(name: &str, legs: bool) -> Case {
 
 /// Benchmarks `caster` cycling through the case's poses.
 fn bench_caster(
-    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    g: &mut Group<'_>,
     id: String,
     caster: &mut dyn Caster,
     lidar: &Lidar,
@@ -168,12 +171,7 @@ pub fn group(c: &mut Criterion) {
 
 /// Rapier's query pipeline alone (see the module docs): `cast_ray` per beam on the world of the
 /// visible shapes, the range kept as f32.
-fn bench_query_pipeline(
-    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
-    prefix: &str,
-    case: &Case,
-    lidar: &Lidar,
-) {
+fn bench_query_pipeline(g: &mut Group<'_>, prefix: &str, case: &Case, lidar: &Lidar) {
     let (beams, max_range_m) = (lidar.beam_table(), lidar.config().range_max_m);
     let pipeline = case.visible_world.physics().query_pipeline();
     let max_toi = max_range_m.min(f64::from(f32::MAX)) as f32;
@@ -210,12 +208,7 @@ fn bench_query_pipeline(
 
 /// The fast caster when the legs move every scan: `set_scene` (segments unchanged, discs new)
 /// before each cast.
-fn bench_moving_legs(
-    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
-    prefix: &str,
-    case: &Case,
-    lidar: &Lidar,
-) {
+fn bench_moving_legs(g: &mut Group<'_>, prefix: &str, case: &Case, lidar: &Lidar) {
     let (beams, max_range_m) = (lidar.beam_table(), lidar.config().range_max_m);
     let mut fast = FastCaster::with_scene(&case.planar);
     let mut scene = case.planar.clone();
@@ -237,12 +230,7 @@ fn bench_moving_legs(
 }
 
 /// The full scan with the preset's noise model: [`Lidar::scan_into`] through the fast caster.
-fn bench_noisy_scan(
-    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
-    prefix: &str,
-    case: &Case,
-    cfg: LidarConfig,
-) {
+fn bench_noisy_scan(g: &mut Group<'_>, prefix: &str, case: &Case, cfg: LidarConfig) {
     let lidar = Lidar::new(cfg).expect("valid preset").with_materials(&case.scene.materials);
     let mut fast = FastCaster::with_scene(&case.planar);
     let mut rng = StdRng::seed_from_u64(7);
@@ -261,12 +249,7 @@ fn bench_noisy_scan(
 /// [`Lidar::measure_with`] alone on the exact hits of the case's poses (precomputed with the fast
 /// caster), with the preset's noise terms all on, all off, or one at a time; and the whole
 /// [`Lidar::scan_into`] with every term off.
-fn bench_noise_terms(
-    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
-    prefix: &str,
-    case: &Case,
-    cfg: &LidarConfig,
-) {
+fn bench_noise_terms(g: &mut Group<'_>, prefix: &str, case: &Case, cfg: &LidarConfig) {
     let full = cfg.noise;
     let off = NoiseConfig::off();
     let variants = [
