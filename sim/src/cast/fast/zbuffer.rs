@@ -50,9 +50,15 @@ fn fill_generic(beams: &BeamCache, frame: &Frame, z: &mut [Depth]) {
     for w in frame.work() {
         let range = w.first_chunk as usize..w.last_chunk as usize + 1;
         // A chunk whose beams are all nearer than the item's distance bound is skipped.
-        let chunks = beams.dirs[range.clone()].iter().zip(&mut z[range]);
+        let mut chunks = beams.dirs[range.clone()].iter().zip(&mut z[range]);
+        // The primitive's lanes are loaded only once a chunk reaches its bound: front to back,
+        // many items (furniture behind a wall, the other rooms) are skipped in every chunk.
+        let Some((dirs, z)) = chunks.find(|(_, z)| reaches(&z.depth, w.dmin)) else {
+            continue;
+        };
         if w.id < first_disc {
             let seg = frame.segment_lanes(w.id);
+            segment_chunk(dirs, z, &seg, w.id);
             for (dirs, z) in chunks {
                 if reaches(&z.depth, w.dmin) {
                     segment_chunk(dirs, z, &seg, w.id);
@@ -60,6 +66,7 @@ fn fill_generic(beams: &BeamCache, frame: &Frame, z: &mut [Depth]) {
             }
         } else {
             let disc = frame.discs[(w.id - first_disc) as usize];
+            disc_chunk(dirs, z, &disc, w.id);
             for (dirs, z) in chunks {
                 if reaches(&z.depth, w.dmin) {
                     disc_chunk(dirs, z, &disc, w.id);
