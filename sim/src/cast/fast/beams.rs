@@ -161,8 +161,9 @@ impl BeamSpans {
             // Tested before the conversions: the second range (a wrap past a full turn) is
             // nearly always empty, and this skips it for the price of one predictable branch.
             if y1 >= 0.0 {
-                let first = ceil_nonneg(y0.max(0.0));
-                let last = (y1.min(self.last as f32) as i32).min(self.last);
+                let first = ceil_nonneg(if y0 > 0.0 { y0 } else { 0.0 });
+                // `y1` is not NaN here, so this is `min(trunc(y1), last)`.
+                let last = trunc_clamped(y1, self.last as f32);
                 if first <= last {
                     emit(first, last);
                 }
@@ -181,10 +182,52 @@ fn wrap_turn(x: f32) -> f32 {
     if x >= TAU { x - TAU } else { x }
 }
 
-/// `ceil(x)` for `x >= 0` below 2³¹ (no library call: SSE4.1's `roundss` is not in the
-/// default target).
+/// `ceil(x)` for `x >= 0` (no library call: SSE4.1's `roundss` is not in the default target),
+/// saturated at 2³⁰ (far past any beam index, so the ranges come out the same).
 #[inline(always)]
 fn ceil_nonneg(x: f32) -> i32 {
-    let t = x as i32;
+    let t = trunc_clamped(x, (1u32 << 30) as f32);
     t + i32::from((t as f32) < x)
+}
+
+/// `trunc(x)` clamped to `[0, hi]`, NaN to 0, for `hi` a whole number in `[0, 2³⁰]`: what
+/// `(x as i32).clamp(0, hi as i32)` gives (and -1 for `hi = -1`, an empty beam table), in
+/// three instructions: Rust's `as`
+/// saturates and maps NaN to 0 with two compares and conditional moves after the conversion,
+/// and `f32::max`/`min` keep IEEE NaN semantics with a blend each. The clamps are written as
+/// selects that compile to one `maxss`/`minss` each (a NaN fails `x > 0` and becomes 0).
+#[inline(always)]
+pub(super) fn trunc_clamped(x: f32, hi: f32) -> i32 {
+    let x = if x > 0.0 { x } else { 0.0 };
+    let x = if x < hi { x } else { hi };
+    // SAFETY: `x` is now finite and within `[min(0, hi), hi]`, so it truncates to a value
+    // `i32` can hold, which is all `to_int_unchecked` asks.
+    unsafe { x.to_int_unchecked::<i32>() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clamped_truncation_is_the_saturating_cast_clamped() {
+        let specials = [f32::NAN, -f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -0.0, 0.0];
+        let mut xs: Vec<f32> = specials.to_vec();
+        for k in -40..=40 {
+            let x = 1.7f32.powi(k);
+            xs.extend([x, -x, x.floor(), x.floor() + 0.5, x.next_up(), x.next_down()]);
+        }
+        xs.extend([2f32.powi(30), 2f32.powi(31), 2f32.powi(32), 63.0, 63.999_99, 64.0]);
+        for hi in [0, 1, 63, 681, 1080, 1 << 30] {
+            for &x in &xs {
+                let expected = (x as i32).clamp(0, hi);
+                assert_eq!(trunc_clamped(x, hi as f32), expected, "x = {x}, hi = {hi}");
+            }
+        }
+        assert!(xs.iter().all(|&x| trunc_clamped(x, -1.0) == -1));
+        // Beam ranges: the ceiling, saturated far past any beam index.
+        for (x, c) in [(0.0, 0), (0.25, 1), (3.0, 3), (3.5, 4), (1e12, (1 << 30) + 1)] {
+            assert_eq!(ceil_nonneg(x), c, "ceil({x})");
+        }
+    }
 }

@@ -11,7 +11,7 @@
 
 use super::CHUNK;
 use super::atan::atan2_all;
-use super::beams::BeamCache;
+use super::beams::{BeamCache, trunc_clamped};
 use super::kernel::{DiscLanes, SegmentLanes, lane_mask};
 use super::{SceneDiscs, SceneSegments};
 use crate::cast::CastHit;
@@ -347,7 +347,7 @@ impl Frame {
         self.work.clear();
         let work = &mut self.work;
         for (id, (&interval, &dmin)) in self.spans.iter().zip(&self.dmin).enumerate() {
-            let bucket = ((dmin * scale) as usize).min(BUCKETS - 1) as u32;
+            let bucket = trunc_clamped(dmin * scale, (BUCKETS - 1) as f32) as u32;
             spans.ranges(interval, |first, last| {
                 let (first_chunk, last_chunk) =
                     (first as u32 / CHUNK as u32, last as u32 / CHUNK as u32);
