@@ -159,19 +159,46 @@ fn resolve_generic(job: &Job<'_>, owners: &[u32], out: &mut [CastHit]) {
 }
 
 /// How many leading entries of `owners` equal `owner` (at least one: `owners[0]` is `owner`).
-/// Tests eight at a time (an or of xors, which vectorises), so a long run costs a few
-/// instructions per chunk instead of a compare and branch per beam.
+/// Tests a whole chunk at a time ([`differing`]: compares and a sign mask), and takes the
+/// first differing entry from the mask, so a long run costs a few instructions per chunk
+/// instead of a compare and branch per beam. (Written as an or of xors over `chunks`, LLVM
+/// reduced each chunk with shuffles and found the entry with a scalar loop.)
 #[inline(always)]
 fn run_len(owners: &[u32], owner: u32) -> usize {
+    let mut chunks = owners.chunks_exact(CHUNK);
     let mut len = 0;
-    for chunk in owners.chunks(CHUNK) {
-        let differ = chunk.iter().fold(0, |m, &o| m | (o ^ owner));
+    for chunk in &mut chunks {
+        let differ = differing(chunk.try_into().expect("a whole chunk"), owner);
         if differ != 0 {
-            return len + chunk.iter().position(|&o| o != owner).unwrap_or(0);
+            return len + differ.trailing_zeros() as usize;
         }
-        len += chunk.len();
+        len += CHUNK;
     }
-    len
+    let rest = chunks.remainder();
+    len + rest.iter().position(|&o| o != owner).unwrap_or(rest.len())
+}
+
+/// Bit `j` set where `chunk[j] != owner`. On x86-64, SSE2 compares and sign masks.
+#[inline(always)]
+fn differing(chunk: &[u32; CHUNK], owner: u32) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{
+            __m128i, _mm_castsi128_ps, _mm_cmpeq_epi32, _mm_loadu_si128, _mm_movemask_ps,
+            _mm_set1_epi32,
+        };
+        const HALF: usize = CHUNK / 2;
+        // SAFETY: SSE2 is part of x86-64; each 16-byte load reads lanes `o..o + HALF` of the
+        // array (`o + HALF <= CHUNK`), unaligned.
+        let equal = |o: usize| unsafe {
+            let x = _mm_loadu_si128(chunk.as_ptr().add(o).cast::<__m128i>());
+            let eq = _mm_cmpeq_epi32(x, _mm_set1_epi32(owner as i32));
+            _mm_movemask_ps(_mm_castsi128_ps(eq)) as u32
+        };
+        !(equal(0) | (equal(HALF) << HALF)) & ((1 << CHUNK) - 1)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    chunk.iter().enumerate().fold(0, |m, (j, &o)| m | (u32::from(o != owner) << j))
 }
 
 /// Lanes of [`per_beam`]'s blocks: one AVX2 vector of f64.
@@ -269,6 +296,39 @@ impl HitWords {
 mod tests {
     use super::*;
     use scanbench_types::HitKind;
+
+    #[test]
+    fn run_lengths_match_a_beam_by_beam_count() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for len in 1..70 {
+            for _ in 0..20 {
+                // Runs of random lengths, owners from a small set (NO_OWNER among them).
+                let mut owners = Vec::with_capacity(len);
+                while owners.len() < len {
+                    let owner = match next() % 4 {
+                        0 => NO_OWNER,
+                        k => k as u32,
+                    };
+                    let run = 1 + (next() % 20) as usize;
+                    owners.extend(std::iter::repeat_n(owner, run.min(len - owners.len())));
+                }
+                for start in 0..len {
+                    let owner = owners[start];
+                    let expected = owners[start..].iter().take_while(|&&o| o == owner).count();
+                    assert_eq!(run_len(&owners[start..], owner), expected, "{owners:?} @ {start}");
+                }
+            }
+        }
+        let chunk = [3, 3, 7, 3, NO_OWNER, 3, 3, 0];
+        assert_eq!(differing(&chunk, 3), 0b1001_0100);
+        assert_eq!(differing(&[5; CHUNK], 5), 0);
+    }
 
     #[test]
     fn hit_words_write_the_template_with_range_and_incidence() {
