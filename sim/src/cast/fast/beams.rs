@@ -186,22 +186,27 @@ fn wrap_turn(x: f32) -> f32 {
 /// saturated at 2³⁰ (far past any beam index, so the ranges come out the same).
 #[inline(always)]
 fn ceil_nonneg(x: f32) -> i32 {
-    let t = trunc_clamped(x, (1u32 << 30) as f32);
+    let t = trunc_clamped(x, f32::INFINITY);
     t + i32::from((t as f32) < x)
 }
 
 /// `trunc(x)` clamped to `[0, hi]`, NaN to 0, for `hi` a whole number in `[0, 2³⁰]`: what
-/// `(x as i32).clamp(0, hi as i32)` gives (and -1 for `hi = -1`, an empty beam table), in
-/// three instructions: Rust's `as`
-/// saturates and maps NaN to 0 with two compares and conditional moves after the conversion,
-/// and `f32::max`/`min` keep IEEE NaN semantics with a blend each. The clamps are written as
-/// selects that compile to one `maxss`/`minss` each (a NaN fails `x > 0` and becomes 0).
+/// `(x as i32).clamp(0, hi as i32)` gives (and -1 for `hi = -1`, an empty beam table). Rust's
+/// `as` saturates and maps NaN to 0 with two compares and conditional moves after the
+/// conversion, and `f32::max`/`min` keep IEEE NaN semantics with a blend each; here each clamp
+/// is a select that compiles to one `maxss`/`minss` (a NaN fails `x > 0` and becomes 0), and
+/// the conversion is one `cvttss2si`. `hi` itself is first clamped to `[-1, 2³⁰]` (NaN to -1),
+/// so the function is sound whatever it is given; with a constant or loop-invariant `hi` that
+/// costs nothing per call.
 #[inline(always)]
 pub(super) fn trunc_clamped(x: f32, hi: f32) -> i32 {
+    const TOP: f32 = (1u32 << 30) as f32;
+    let hi = if hi > -1.0 { hi } else { -1.0 };
+    let hi = if hi < TOP { hi } else { TOP };
     let x = if x > 0.0 { x } else { 0.0 };
     let x = if x < hi { x } else { hi };
-    // SAFETY: `x` is now finite and within `[min(0, hi), hi]`, so it truncates to a value
-    // `i32` can hold, which is all `to_int_unchecked` asks.
+    // SAFETY: `hi` is in `[-1, 2^30]`, so `x` is now finite and in `[-1, 2^30]`, where it
+    // truncates to a value `i32` holds, which is all `to_int_unchecked` asks.
     unsafe { x.to_int_unchecked::<i32>() }
 }
 
@@ -225,6 +230,10 @@ mod tests {
             }
         }
         assert!(xs.iter().all(|&x| trunc_clamped(x, -1.0) == -1));
+        // Any `hi` is clamped to [-1, 2^30] first, so nothing leaves i32's range.
+        assert_eq!(trunc_clamped(3e9, 1e12), 1 << 30);
+        assert_eq!(trunc_clamped(5.5, f32::NAN), -1);
+        assert_eq!(trunc_clamped(3.0, -5.0), -1);
         // Beam ranges: the ceiling, saturated far past any beam index.
         for (x, c) in [(0.0, 0), (0.25, 1), (3.0, 3), (3.5, 4), (1e12, (1 << 30) + 1)] {
             assert_eq!(ceil_nonneg(x), c, "ceil({x})");
