@@ -161,7 +161,7 @@ impl BeamSpans {
             // Tested before the conversions: the second range (a wrap past a full turn) is
             // nearly always empty, and this skips it for the price of one predictable branch.
             if y1 >= 0.0 {
-                let first = ceil_nonneg(if y0 > 0.0 { y0 } else { 0.0 });
+                let first = ceil_nonneg(y0);
                 // `y1` is not NaN here, so this is `min(trunc(y1), last)`.
                 let last = trunc_clamped(y1, self.last as f32);
                 if first <= last {
@@ -182,8 +182,9 @@ fn wrap_turn(x: f32) -> f32 {
     if x >= TAU { x - TAU } else { x }
 }
 
-/// `ceil(x)` for `x >= 0` (no library call: SSE4.1's `roundss` is not in the default target),
-/// saturated at 2³⁰ (far past any beam index, so the ranges come out the same).
+/// `ceil(max(x, 0))`, NaN to 0 (no library call: SSE4.1's `roundss` is not in the default
+/// target), saturated at 2³⁰ (far past any beam index, so the ranges come out the same).
+/// [`trunc_clamped`] does the clamp at 0, and a negative or NaN `x` fails `t < x`.
 #[inline(always)]
 fn ceil_nonneg(x: f32) -> i32 {
     let t = trunc_clamped(x, f32::INFINITY);
@@ -235,7 +236,8 @@ mod tests {
         assert_eq!(trunc_clamped(5.5, f32::NAN), -1);
         assert_eq!(trunc_clamped(3.0, -5.0), -1);
         // Beam ranges: the ceiling, saturated far past any beam index.
-        for (x, c) in [(0.0, 0), (0.25, 1), (3.0, 3), (3.5, 4), (1e12, (1 << 30) + 1)] {
+        let cases = [(0.0, 0), (0.25, 1), (3.0, 3), (3.5, 4), (1e12, (1 << 30) + 1), (-2.5, 0)];
+        for (x, c) in cases.into_iter().chain([(f32::NAN, 0), (-0.0, 0)]) {
             assert_eq!(ceil_nonneg(x), c, "ceil({x})");
         }
     }

@@ -165,16 +165,15 @@ fn resolve_generic(job: &Job<'_>, owners: &[u32], out: &mut [CastHit]) {
 /// reduced each chunk with shuffles and found the entry with a scalar loop.)
 #[inline(always)]
 fn run_len(owners: &[u32], owner: u32) -> usize {
-    let mut chunks = owners.chunks_exact(CHUNK);
+    let (chunks, rest) = owners.as_chunks::<CHUNK>();
     let mut len = 0;
-    for chunk in &mut chunks {
-        let differ = differing(chunk.try_into().expect("a whole chunk"), owner);
+    for chunk in chunks {
+        let differ = differing(chunk, owner);
         if differ != 0 {
             return len + differ.trailing_zeros() as usize;
         }
         len += CHUNK;
     }
-    let rest = chunks.remainder();
     len + rest.iter().position(|&o| o != owner).unwrap_or(rest.len())
 }
 
