@@ -96,11 +96,17 @@ pub struct NoiseScratch {
     /// exact range times 2^53 (see [`below`]).
     p_surface: Vec<f64>,
     p_drop: Vec<f64>,
+    /// The surface's dark-range coefficient, for the draw loop to redo the probability where
+    /// it mixes.
+    dark: Vec<f64>,
     /// Range noise: σ at the exact range.
     sigma: Vec<f64>,
     /// The surface's incidence and material terms, gathered per beam for the dropout pass.
     cos: Vec<f64>,
     surface: Vec<Surface>,
+    /// The same for the AVX2 passes (`fused`): incidence, and the index of the response.
+    cos32: Vec<f32>,
+    material: Vec<u32>,
 }
 
 /// Reusable output buffers for [`Lidar::scan_into`] (no allocation per scan once warm).
@@ -261,7 +267,8 @@ impl Lidar {
     /// on its common path and inlines the first step of `rand_distr`'s ziggurat.
     ///
     /// The array passes are compiled for AVX2 where the CPU has it (no FMA: every operation
-    /// rounds as in the SSE2 build, so the bits are the same). The draw loop is not: there
+    /// rounds as in the SSE2 build, so the bits are the same); with dropouts on and integer
+    /// grazing exponents they are written with AVX2 intrinsics (`scan/fused.rs`). The draw loop is not: there
     /// LLVM packs the generator's four state words into one vector register and unpacks them
     /// for every draw (compiled so, the model took 1.9× as long with every term off and about
     /// 1.1× with every term on).
@@ -297,6 +304,7 @@ impl Lidar {
             &mut s.other,
             &mut s.p_surface,
             &mut s.p_drop,
+            &mut s.dark,
             &mut s.sigma,
         ] {
             v.resize(n, 0.0);
@@ -335,7 +343,11 @@ impl Lidar {
         s: &mut NoiseScratch,
         truth: &mut [BeamTruth],
     ) {
-        self.surfaces::<TRUTH>(hits, s, truth);
+        if self.cfg.noise.dropout.is_some() && self.integer_exponents {
+            self.surfaces_fused::<TRUTH>(hits, s, truth);
+        } else {
+            self.surfaces::<TRUTH>(hits, s, truth);
+        }
     }
 
     /// [`Lidar::readings`] compiled for AVX2.
@@ -391,25 +403,8 @@ impl Lidar {
                 *r = exact(i, h);
             }
         }
+        self.depth_edges(s, n);
         let range = &s.range[..n];
-        // Depth edges: the neighbour with the larger finite jump (the left one on a tie).
-        if let Some(mp) = &noise.mixed_pixel {
-            // Padded with "no return" at both ends, so the loop has no edge cases (vectorises).
-            let padded = &mut s.padded;
-            padded.clear();
-            padded.push(f64::INFINITY);
-            padded.extend_from_slice(range);
-            padded.push(f64::INFINITY);
-            let (lefts, centres, rights) = (&padded[..n], &padded[1..n + 1], &padded[2..n + 2]);
-            let other = &mut s.other[..n];
-            for (((o_i, &left), &r), &right) in other.iter_mut().zip(lefts).zip(centres).zip(rights)
-            {
-                let jump = |o: f64| if o.is_finite() { (o - r).abs() } else { 0.0 };
-                let (jl, jr) = (jump(left), jump(right));
-                let (o, j) = if jl >= jr { (left, jl) } else { (right, jr) };
-                *o_i = if r.is_finite() & (j > mp.min_jump_m) { o } else { f64::NAN };
-            }
-        }
         if let Some(d) = &noise.dropout {
             let p_surface = &mut s.p_surface[..n];
             let (cos, surface) = (&s.cos[..n], &s.surface[..n]);
@@ -441,13 +436,40 @@ impl Lidar {
             // mixes).
             let inv_rmax2 = self.inv_rmax2();
             let parts = p_surface.iter().zip(surface).zip(range);
-            for (p, ((&ps, sf), &r)) in s.p_drop[..n].iter_mut().zip(parts) {
+            let out = s.p_drop[..n].iter_mut().zip(&mut s.dark[..n]);
+            for ((p, dk), ((&ps, sf), &r)) in out.zip(parts) {
                 *p = (ps + sf.dark * r * r * inv_rmax2) * TWO_53;
+                *dk = sf.dark;
             }
         }
         if let Some(sigma) = &noise.range_sigma {
             for (sg, &r) in s.sigma[..n].iter_mut().zip(range) {
                 *sg = sigma.sigma_m(r);
+            }
+        }
+    }
+
+    /// Depth edges: the neighbour with the larger finite jump (the left one on a tie), from the
+    /// exact ranges.
+    #[inline(always)]
+    fn depth_edges(&self, s: &mut NoiseScratch, n: usize) {
+        let noise = &self.cfg.noise;
+        let range = &s.range[..n];
+        if let Some(mp) = &noise.mixed_pixel {
+            // Padded with "no return" at both ends, so the loop has no edge cases (vectorises).
+            let padded = &mut s.padded;
+            padded.clear();
+            padded.push(f64::INFINITY);
+            padded.extend_from_slice(range);
+            padded.push(f64::INFINITY);
+            let (lefts, centres, rights) = (&padded[..n], &padded[1..n + 1], &padded[2..n + 2]);
+            let other = &mut s.other[..n];
+            for (((o_i, &left), &r), &right) in other.iter_mut().zip(lefts).zip(centres).zip(rights)
+            {
+                let jump = |o: f64| if o.is_finite() { (o - r).abs() } else { 0.0 };
+                let (jl, jr) = (jump(left), jump(right));
+                let (o, j) = if jl >= jr { (left, jl) } else { (right, jr) };
+                *o_i = if r.is_finite() & (j > mp.min_jump_m) { o } else { f64::NAN };
             }
         }
     }
@@ -486,14 +508,12 @@ impl Lidar {
         let c = &self.cfg;
         let noise = &c.noise;
         let mut nr = NoiseRng::from_seed(seed);
-        let NoiseScratch {
-            range, reading, other, p_surface, surface, p_drop, sigma: sigmas, ..
-        } = s;
+        let NoiseScratch { range, reading, other, p_surface, dark, p_drop, sigma: sigmas, .. } = s;
         let n = range.len();
         let (range, reading) = (&mut range[..n], &mut reading[..n]);
         let (other, p_surface) = (&other[..n], &p_surface[..n]);
-        // Gathered only with dropouts on.
-        let surface: &[Surface] = if DROP { &surface[..n] } else { &[] };
+        // Written only with dropouts on.
+        let dark: &[f64] = if DROP { &dark[..n] } else { &[] };
         let (p_drop, sigmas) = (&p_drop[..n], &sigmas[..n]);
         let inv_rmax2 = self.inv_rmax2();
         // Scaled by 2^53 (exact), to compare with a draw's top 53 bits (see `below`).
@@ -526,7 +546,7 @@ impl Lidar {
                         r += nr.uniform() * (o - r);
                         range[i] = r;
                         if DROP {
-                            p = (p_surface[i] + surface[i].dark * r * r * inv_rmax2) * TWO_53;
+                            p = (p_surface[i] + dark[i] * r * r * inv_rmax2) * TWO_53;
                         }
                         sg = sigma.sigma_m(r);
                     }
@@ -627,5 +647,7 @@ fn round_to_integer(t: f64) -> f64 {
     if t.abs() < 1e15 { (t + MAGIC) - MAGIC } else { t }
 }
 
+#[cfg(target_arch = "x86_64")]
+mod fused;
 #[cfg(test)]
 mod tests;

@@ -503,3 +503,90 @@ fn passes_reproduce_the_one_beam_at_a_time_model_bit_for_bit() {
         }
     }
 }
+
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn avx2_passes_give_the_generic_passes_bits_on_any_input() {
+    use rand::RngExt;
+    if !std::arch::is_x86_feature_detected!("avx2") {
+        return;
+    }
+    // Exponents 0 to 16 (every number of squarings), and edge values of the inputs: NaN,
+    // signed zeros, infinities and values outside [0, 1] for the incidence; no return, NaN and
+    // zero ranges; materials beyond the table.
+    let mut g = StdRng::seed_from_u64(5);
+    let specials_cos = [f32::NAN, 0.0, -0.0, 1.0, -1.0, 2.0, f32::INFINITY, f32::NEG_INFINITY];
+    let specials_r = [f64::NAN, 0.0, -0.0, f64::INFINITY, 1e-300, 1e300];
+    for largest in 0..=16u32 {
+        let mut materials: Vec<Material> = (0..4)
+            .map(|k| {
+                let mut m = Material::neutral("m");
+                m.dropout_grazing_exponent = f64::from(g.random_range(0..=largest));
+                m.dropout_base = [0.0, 0.01, 0.5, 1.0][k];
+                m.dropout_grazing = g.random_range(0.0..1.5);
+                m.reflectivity = g.random_range(0.0..1.0);
+                m
+            })
+            .collect();
+        materials[0].dropout_grazing_exponent = f64::from(largest);
+        for (k, noise) in [
+            LidarConfig::urg_04lx().noise,
+            NoiseConfig { range_sigma: None, mixed_pixel: None, ..LidarConfig::s3000().noise },
+            LidarConfig::utm_30lx().noise,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let cfg = LidarConfig { noise, ..LidarConfig::urg_04lx() };
+            let lidar = Lidar::new(cfg).unwrap().with_materials(&materials);
+            assert!(lidar.integer_exponents);
+            for n in (0..12).chain([681, 682]) {
+                let hits: Vec<CastHit> = (0..n)
+                    .map(|_| CastHit {
+                        range_m: if g.random_bool(0.2) {
+                            specials_r[g.random_range(0..specials_r.len())]
+                        } else {
+                            g.random_range(0.0..40.0)
+                        },
+                        label: [HitKind::Nothing, HitKind::Wall, HitKind::LeftLeg { person: 3 }]
+                            [g.random_range(0..3)],
+                        material: g.random_range(0..7),
+                        incidence_cos: if g.random_bool(0.3) {
+                            specials_cos[g.random_range(0..specials_cos.len())]
+                        } else {
+                            g.random_range(0.0..1.0)
+                        },
+                    })
+                    .collect();
+                let run = |fused: bool| {
+                    let mut s = NoiseScratch::default();
+                    for v in [&mut s.range, &mut s.other, &mut s.p_surface, &mut s.p_drop] {
+                        v.resize(n, 0.0);
+                    }
+                    for v in [&mut s.dark, &mut s.sigma] {
+                        v.resize(n, 0.0);
+                    }
+                    let mut truth = vec![BeamTruth { range_m: 0.0, hit: HitKind::Wall }; n];
+                    if fused {
+                        // SAFETY: the CPU supports AVX2, checked above.
+                        unsafe { lidar.surfaces_avx2::<true>(&hits, &mut s, &mut truth) };
+                    } else {
+                        lidar.surfaces::<true>(&hits, &mut s, &mut truth);
+                    }
+                    let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    let sigma = if noise.range_sigma.is_some() { b(&s.sigma) } else { vec![] };
+                    let other = if noise.mixed_pixel.is_some() { b(&s.other) } else { vec![] };
+                    let truth: Vec<_> =
+                        truth.iter().map(|t| (t.range_m.to_bits(), t.hit)).collect();
+                    ([b(&s.range), b(&s.p_surface), b(&s.p_drop), b(&s.dark), sigma, other], truth)
+                };
+                let ((want, want_truth), (got, got_truth)) = (run(false), run(true));
+                let names = ["range", "p_surface", "p_drop", "dark", "sigma", "other"];
+                for ((w, o), name) in want.iter().zip(&got).zip(names) {
+                    assert_eq!(w, o, "exponents to {largest}, config {k}, {n} beams: {name}");
+                }
+                assert_eq!(want_truth, got_truth, "exponents to {largest}, config {k}, {n} beams");
+            }
+        }
+    }
+}

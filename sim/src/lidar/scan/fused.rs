@@ -1,0 +1,144 @@
+//! The first array passes with dropouts on and integer grazing exponents (the presets' case),
+//! in AVX2: one scalar pass over the hits (exact range, truth, incidence, material index), then
+//! one vector pass for each beam's dropout probability and σ, four beams at a time, with each
+//! material's terms loaded from the response table and transposed in registers rather than
+//! copied per beam. Every operation is the generic passes' ([`Lidar::surfaces`]), in the same
+//! order and precision (no FMA; clamps with the same NaN and signed-zero results), so the
+//! values are the same bits.
+
+use super::{Lidar, NoiseScratch, TWO_53};
+use crate::cast::CastHit;
+use scanbench_types::{BeamTruth, HitKind};
+use std::arch::x86_64::*;
+
+impl Lidar {
+    /// [`Lidar::surfaces`] for dropouts on and integer exponents (`self.integer_exponents`), in
+    /// an AVX2 function.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn surfaces_fused<const TRUTH: bool>(
+        &self,
+        hits: &[CastHit],
+        s: &mut NoiseScratch,
+        truth: &mut [BeamTruth],
+    ) {
+        debug_assert!(self.cfg.noise.dropout.is_some() && self.integer_exponents);
+        let n = hits.len();
+        let truth: &mut [BeamTruth] = if TRUTH { &mut truth[..n] } else { &mut [] };
+        s.cos32.resize(n, 0.0);
+        s.material.resize(n, 0);
+        // The neutral response is last: ids beyond the table read it (`Lidar::response`).
+        let last = (self.responses.len() - 1) as u32;
+        let each = s.range[..n].iter_mut().zip(&mut s.cos32[..n]).zip(&mut s.material[..n]);
+        for (i, (((r, c), m), h)) in each.zip(hits).enumerate() {
+            let exact = if matches!(h.label, HitKind::Nothing) { f64::INFINITY } else { h.range_m };
+            if TRUTH {
+                truth[i] = BeamTruth { range_m: exact as f32, hit: h.label };
+            }
+            *r = exact;
+            *c = h.incidence_cos;
+            *m = u32::from(h.material).min(last);
+        }
+        match self.exponent_steps {
+            0 => self.dropout_terms::<0>(s),
+            1 => self.dropout_terms::<1>(s),
+            2 => self.dropout_terms::<2>(s),
+            3 => self.dropout_terms::<3>(s),
+            4 => self.dropout_terms::<4>(s),
+            _ => self.dropout_terms::<5>(s),
+        }
+        self.depth_edges(s, n);
+    }
+
+    /// `p_surface`, `p_drop`, `dark` and (with range noise) `sigma` from `range`, `cos32` and
+    /// `material`, with `STEPS` squarings for the exponents.
+    #[target_feature(enable = "avx2")]
+    fn dropout_terms<const STEPS: u32>(&self, s: &mut NoiseScratch) {
+        let noise = &self.cfg.noise;
+        let d = noise.dropout.expect("dropouts on");
+        let n = s.range.len();
+        let (range, cos, material) = (&s.range[..n], &s.cos32[..n], &s.material[..n]);
+        let (p_surface, p_drop, sigmas) =
+            (&mut s.p_surface[..n], &mut s.p_drop[..n], &mut s.sigma[..n]);
+        let darks = &mut s.dark[..n];
+        let inv_rmax2 = self.inv_rmax2();
+        let responses = &self.responses;
+        let (zero, one) = (_mm256_setzero_pd(), _mm256_set1_pd(1.0));
+        let (scale, inv, two53) =
+            (_mm256_set1_pd(d.scale), _mm256_set1_pd(inv_rmax2), _mm256_set1_pd(TWO_53));
+        let sigma = noise.range_sigma;
+        let four = n / 4 * 4;
+        let ins = range[..four].chunks_exact(4).zip(cos[..four].chunks_exact(4));
+        let ins = ins.zip(material[..four].chunks_exact(4));
+        let outs = p_surface[..four].chunks_exact_mut(4).zip(p_drop[..four].chunks_exact_mut(4));
+        let outs =
+            outs.zip(darks[..four].chunks_exact_mut(4)).zip(sigmas[..four].chunks_exact_mut(4));
+        for (((r, c), m), (((ps_out, pd_out), dark_out), sg_out)) in ins.zip(outs) {
+            // SAFETY (all loads and stores here): chunks of 4 f64s or 4 f32s, and one 32-byte
+            // `Surface`; unaligned.
+            let c = unsafe { _mm256_cvtps_pd(_mm_loadu_ps(c.as_ptr())) };
+            let r = unsafe { _mm256_loadu_pd(r.as_ptr()) };
+            let surface = |j: usize| {
+                // SAFETY: the first pass clamped every index to the table's last entry.
+                let sf = unsafe { &responses.get_unchecked(m[j] as usize).surface };
+                unsafe { _mm256_loadu_pd((sf as *const super::Surface).cast()) }
+            };
+            let (s0, s1, s2, s3) = (surface(0), surface(1), surface(2), surface(3));
+            // Transposed: base, grazing, exponent bits, dark coefficient of the four.
+            let (t0, t1) = (_mm256_unpacklo_pd(s0, s1), _mm256_unpackhi_pd(s0, s1));
+            let (t2, t3) = (_mm256_unpacklo_pd(s2, s3), _mm256_unpackhi_pd(s2, s3));
+            let base = _mm256_permute2f128_pd::<0x20>(t0, t2);
+            let grazing = _mm256_permute2f128_pd::<0x20>(t1, t3);
+            let bits = _mm256_castpd_si256(_mm256_permute2f128_pd::<0x31>(t0, t2));
+            let dark = _mm256_permute2f128_pd::<0x31>(t1, t3);
+            // `1.0 - c.clamp(0.0, 1.0)`: max(0, c) then min(1, ·) keep a NaN and a -0.
+            let x = _mm256_sub_pd(one, clamp01(zero, one, c));
+            // `powi_unrolled`: the same products, 1.0 where the exponent's bit is clear.
+            let (mut pw, mut sq) = (one, x);
+            for bit in 0..STEPS {
+                let take = _mm256_sll_epi64(bits, _mm_cvtsi32_si128(63 - bit as i32));
+                pw = _mm256_mul_pd(pw, _mm256_blendv_pd(one, sq, _mm256_castsi256_pd(take)));
+                sq = _mm256_mul_pd(sq, sq);
+            }
+            let g = _mm256_mul_pd(grazing, pw);
+            let ps = _mm256_mul_pd(scale, clamp01(zero, one, _mm256_add_pd(base, g)));
+            let dark_part = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(dark, r), r), inv);
+            let pd = _mm256_mul_pd(_mm256_add_pd(ps, dark_part), two53);
+            unsafe {
+                _mm256_storeu_pd(ps_out.as_mut_ptr(), ps);
+                _mm256_storeu_pd(pd_out.as_mut_ptr(), pd);
+                _mm256_storeu_pd(dark_out.as_mut_ptr(), dark);
+            }
+            if let Some(sg) = &sigma {
+                // `RangeSigma::sigma_m`: near up to the limit (a NaN range is beyond it).
+                let near = _mm256_cmp_pd::<_CMP_LE_OQ>(r, _mm256_set1_pd(sg.near_limit_m));
+                let far = _mm256_add_pd(
+                    _mm256_set1_pd(sg.far_sigma_m),
+                    _mm256_mul_pd(_mm256_set1_pd(sg.far_sigma_fraction), r),
+                );
+                let v = _mm256_blendv_pd(far, _mm256_set1_pd(sg.near_sigma_m), near);
+                unsafe { _mm256_storeu_pd(sg_out.as_mut_ptr(), v) };
+            }
+        }
+        // The last beams one at a time, as the generic passes do them.
+        for i in four..n {
+            let sf = &responses[material[i] as usize].surface;
+            let x = 1.0 - (cos[i] as f64).clamp(0.0, 1.0);
+            let g = sf.grazing * super::powi_unrolled::<STEPS>(x, sf.exponent_bits);
+            p_surface[i] = d.scale * (sf.base + g).clamp(0.0, 1.0);
+            let r = range[i];
+            p_drop[i] = (p_surface[i] + sf.dark * r * r * inv_rmax2) * TWO_53;
+            darks[i] = sf.dark;
+            if let Some(sg) = &sigma {
+                sigmas[i] = sg.sigma_m(r);
+            }
+        }
+    }
+}
+
+/// `v.clamp(0.0, 1.0)` for four: `maxpd` returns its second operand when either is NaN or
+/// both are zeros, as `clamp` leaves a NaN and a -0.0 as they are.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn clamp01(zero: __m256d, one: __m256d, v: __m256d) -> __m256d {
+    _mm256_min_pd(one, _mm256_max_pd(zero, v))
+}
