@@ -88,10 +88,8 @@ pub struct NoiseScratch {
     range: Vec<f64>,
     /// The reading before quantisation and limits.
     reading: Vec<f64>,
-    /// Mixed pixels: the neighbour's range where the beam sits on a depth edge, else NaN; and
-    /// the exact ranges padded with `+inf` at both ends.
+    /// Mixed pixels: the neighbour's range where the beam sits on a depth edge, else NaN.
     other: Vec<f64>,
-    padded: Vec<f64>,
     /// Dropouts: the material's part of the probability, and the whole probability at the
     /// exact range times 2^53 (see [`below`]).
     p_surface: Vec<f64>,
@@ -456,20 +454,25 @@ impl Lidar {
         let noise = &self.cfg.noise;
         let range = &s.range[..n];
         if let Some(mp) = &noise.mixed_pixel {
-            // Padded with "no return" at both ends, so the loop has no edge cases (vectorises).
-            let padded = &mut s.padded;
-            padded.clear();
-            padded.push(f64::INFINITY);
-            padded.extend_from_slice(range);
-            padded.push(f64::INFINITY);
-            let (lefts, centres, rights) = (&padded[..n], &padded[1..n + 1], &padded[2..n + 2]);
             let other = &mut s.other[..n];
-            for (((o_i, &left), &r), &right) in other.iter_mut().zip(lefts).zip(centres).zip(rights)
-            {
+            let edge = |left: f64, r: f64, right: f64| {
                 let jump = |o: f64| if o.is_finite() { (o - r).abs() } else { 0.0 };
                 let (jl, jr) = (jump(left), jump(right));
                 let (o, j) = if jl >= jr { (left, jl) } else { (right, jr) };
-                *o_i = if r.is_finite() & (j > mp.min_jump_m) { o } else { f64::NAN };
+                if r.is_finite() & (j > mp.min_jump_m) { o } else { f64::NAN }
+            };
+            // The first and last beams have "no return" beyond them; the loop over the others
+            // has no edge cases (vectorises).
+            if n >= 2 {
+                let inner = other[1..n - 1].iter_mut().zip(&range[..n - 2]);
+                for ((o, &left), (&r, &right)) in inner.zip(range[1..].iter().zip(&range[2..])) {
+                    *o = edge(left, r, right);
+                }
+                other[n - 1] = edge(range[n - 2], range[n - 1], f64::INFINITY);
+            }
+            if n >= 1 {
+                let right = range.get(1).copied().unwrap_or(f64::INFINITY);
+                other[0] = edge(f64::INFINITY, range[0], right);
             }
         }
     }
