@@ -102,9 +102,6 @@ pub struct NoiseScratch {
     /// The surface's incidence and material terms, gathered per beam for the dropout pass.
     cos: Vec<f64>,
     surface: Vec<Surface>,
-    /// The same for the AVX2 passes (`fused`): incidence, and the index of the response.
-    cos32: Vec<f32>,
-    material: Vec<u32>,
 }
 
 /// Reusable output buffers for [`Lidar::scan_into`] (no allocation per scan once warm).

@@ -1,6 +1,6 @@
 //! The first array passes with dropouts on and integer grazing exponents (the presets' case),
-//! in AVX2: one scalar pass over the hits (exact range, truth, incidence, material index), then
-//! one vector pass for each beam's dropout probability and σ, four beams at a time, with each
+//! in AVX2: one scalar pass over the hits (exact range, truth), then one vector pass for each
+//! beam's dropout probability and σ, four beams at a time, with each
 //! material's terms loaded from the response table and transposed in registers rather than
 //! copied per beam. Every operation is the generic passes' ([`Lidar::surfaces`]), in the same
 //! order and precision (no FMA; clamps with the same NaN and signed-zero results), so the
@@ -24,39 +24,32 @@ impl Lidar {
         debug_assert!(self.cfg.noise.dropout.is_some() && self.integer_exponents);
         let n = hits.len();
         let truth: &mut [BeamTruth] = if TRUTH { &mut truth[..n] } else { &mut [] };
-        s.cos32.resize(n, 0.0);
-        s.material.resize(n, 0);
-        // The neutral response is last: ids beyond the table read it (`Lidar::response`).
-        let last = (self.responses.len() - 1) as u32;
-        let each = s.range[..n].iter_mut().zip(&mut s.cos32[..n]).zip(&mut s.material[..n]);
-        for (i, (((r, c), m), h)) in each.zip(hits).enumerate() {
+        for (i, (r, h)) in s.range[..n].iter_mut().zip(hits).enumerate() {
             let exact = if matches!(h.label, HitKind::Nothing) { f64::INFINITY } else { h.range_m };
             if TRUTH {
                 truth[i] = BeamTruth { range_m: exact as f32, hit: h.label };
             }
             *r = exact;
-            *c = h.incidence_cos;
-            *m = u32::from(h.material).min(last);
         }
         match self.exponent_steps {
-            0 => self.dropout_terms::<0>(s),
-            1 => self.dropout_terms::<1>(s),
-            2 => self.dropout_terms::<2>(s),
-            3 => self.dropout_terms::<3>(s),
-            4 => self.dropout_terms::<4>(s),
-            _ => self.dropout_terms::<5>(s),
+            0 => self.dropout_terms::<0>(hits, s),
+            1 => self.dropout_terms::<1>(hits, s),
+            2 => self.dropout_terms::<2>(hits, s),
+            3 => self.dropout_terms::<3>(hits, s),
+            4 => self.dropout_terms::<4>(hits, s),
+            _ => self.dropout_terms::<5>(hits, s),
         }
         self.depth_edges(s, n);
     }
 
-    /// `p_surface`, `p_drop`, `dark` and (with range noise) `sigma` from `range`, `cos32` and
-    /// `material`, with `STEPS` squarings for the exponents.
+    /// `p_surface`, `p_drop`, `dark` and (with range noise) `sigma` from `range` and the hits'
+    /// incidences and materials, with `STEPS` squarings for the exponents.
     #[target_feature(enable = "avx2")]
-    fn dropout_terms<const STEPS: u32>(&self, s: &mut NoiseScratch) {
+    fn dropout_terms<const STEPS: u32>(&self, hits: &[CastHit], s: &mut NoiseScratch) {
         let noise = &self.cfg.noise;
         let d = noise.dropout.expect("dropouts on");
         let n = s.range.len();
-        let (range, cos, material) = (&s.range[..n], &s.cos32[..n], &s.material[..n]);
+        let (range, hits) = (&s.range[..n], &hits[..n]);
         let (p_surface, p_drop, sigmas) =
             (&mut s.p_surface[..n], &mut s.p_drop[..n], &mut s.sigma[..n]);
         let darks = &mut s.dark[..n];
@@ -67,19 +60,27 @@ impl Lidar {
             (_mm256_set1_pd(d.scale), _mm256_set1_pd(inv_rmax2), _mm256_set1_pd(TWO_53));
         let sigma = noise.range_sigma;
         let four = n / 4 * 4;
-        let ins = range[..four].chunks_exact(4).zip(cos[..four].chunks_exact(4));
-        let ins = ins.zip(material[..four].chunks_exact(4));
+        // The neutral response is last: ids beyond the table read it (`Lidar::response`).
+        let last = responses.len() - 1;
+        let ins = range[..four].chunks_exact(4).zip(hits[..four].chunks_exact(4));
         let outs = p_surface[..four].chunks_exact_mut(4).zip(p_drop[..four].chunks_exact_mut(4));
         let outs =
             outs.zip(darks[..four].chunks_exact_mut(4)).zip(sigmas[..four].chunks_exact_mut(4));
-        for (((r, c), m), (((ps_out, pd_out), dark_out), sg_out)) in ins.zip(outs) {
-            // SAFETY (all loads and stores here): chunks of 4 f64s or 4 f32s, and one 32-byte
-            // `Surface`; unaligned.
-            let c = unsafe { _mm256_cvtps_pd(_mm_loadu_ps(c.as_ptr())) };
+        for ((r, h), (((ps_out, pd_out), dark_out), sg_out)) in ins.zip(outs) {
+            let c = _mm_set_ps(
+                h[3].incidence_cos,
+                h[2].incidence_cos,
+                h[1].incidence_cos,
+                h[0].incidence_cos,
+            );
+            let c = _mm256_cvtps_pd(c);
+            // SAFETY (all loads and stores here): chunks of 4 f64s, and one 32-byte `Surface`;
+            // unaligned.
             let r = unsafe { _mm256_loadu_pd(r.as_ptr()) };
             let surface = |j: usize| {
-                // SAFETY: the first pass clamped every index to the table's last entry.
-                let sf = unsafe { &responses.get_unchecked(m[j] as usize).surface };
+                // SAFETY: the index is clamped to the table's last entry.
+                let id = usize::from(h[j].material).min(last);
+                let sf = unsafe { &responses.get_unchecked(id).surface };
                 unsafe { _mm256_loadu_pd((sf as *const super::Surface).cast()) }
             };
             let (s0, s1, s2, s3) = (surface(0), surface(1), surface(2), surface(3));
@@ -121,8 +122,8 @@ impl Lidar {
         }
         // The last beams one at a time, as the generic passes do them.
         for i in four..n {
-            let sf = &responses[material[i] as usize].surface;
-            let x = 1.0 - (cos[i] as f64).clamp(0.0, 1.0);
+            let sf = &self.response(hits[i].material).surface;
+            let x = 1.0 - (hits[i].incidence_cos as f64).clamp(0.0, 1.0);
             let g = sf.grazing * super::powi_unrolled::<STEPS>(x, sf.exponent_bits);
             p_surface[i] = d.scale * (sf.base + g).clamp(0.0, 1.0);
             let r = range[i];
