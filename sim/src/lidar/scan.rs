@@ -99,7 +99,8 @@ pub struct NoiseScratch {
     dark: Vec<f64>,
     /// Range noise: σ at the exact range.
     sigma: Vec<f64>,
-    /// The surface's incidence and material terms, gathered per beam for the dropout pass.
+    /// The surface's incidence and material terms, gathered per beam for the generic dropout
+    /// pass (the AVX2 passes load them from the hits and the response table).
     cos: Vec<f64>,
     surface: Vec<Surface>,
 }
@@ -257,16 +258,18 @@ impl Lidar {
     /// quantisation, limits and intensities over arrays again. Each beam makes the same draws
     /// in the same order as the one-beam-at-a-time model of [`super::noise`]: mixing (one draw
     /// on a depth edge, a second when it mixes), dropout (one, a second for `NaN` when
-    /// `nan_fraction > 0`), Gaussian noise (when the reading survived). The draw loop is bound
-    /// by its instruction count (about 65 a beam, 30 of them the two draws), so it has no call
-    /// on its common path and inlines the first step of `rand_distr`'s ziggurat.
+    /// `nan_fraction > 0`), Gaussian noise (when the reading survived). The draw loop runs at
+    /// about 3.5 instructions a cycle (about 69 a beam, about 24 of them the two draws); it has
+    /// no call on its common path and inlines the first step of `rand_distr`'s ziggurat.
+    /// Generating the stream ahead, even four lanes at a time in AVX2, did not make it faster
+    /// (`results/perf/raycast.md`, sessions 13 and 21).
     ///
     /// The array passes are compiled for AVX2 where the CPU has it (no FMA: every operation
     /// rounds as in the SSE2 build, so the bits are the same); with dropouts on and integer
-    /// grazing exponents they are written with AVX2 intrinsics (`scan/fused.rs`). The draw loop is not: there
-    /// LLVM packs the generator's four state words into one vector register and unpacks them
-    /// for every draw (compiled so, the model took 1.9× as long with every term off and about
-    /// 1.1× with every term on).
+    /// grazing exponents the first ones are written with AVX2 intrinsics (`scan/fused.rs`).
+    /// The draw loop is not compiled for AVX2: there LLVM packs the generator's four state
+    /// words into one vector register and unpacks them for every draw (compiled so, the model
+    /// took 1.9× as long with every term off and about 1.1× with every term on).
     pub fn measure_with<R: Rng + ?Sized>(
         &self,
         hits: &[CastHit],

@@ -1,10 +1,10 @@
 //! The first array passes with dropouts on and integer grazing exponents (the presets' case),
 //! in AVX2: one scalar pass over the hits (exact range, truth), then one vector pass for each
-//! beam's dropout probability and σ, four beams at a time, with each
+//! beam's dropout probability, dark-range coefficient and σ, four beams at a time, with each
 //! material's terms loaded from the response table and transposed in registers rather than
-//! copied per beam. Every operation is the generic passes' ([`Lidar::surfaces`]), in the same
-//! order and precision (no FMA; clamps with the same NaN and signed-zero results), so the
-//! values are the same bits.
+//! copied per beam; then the depth edges. Every operation is the generic passes'
+//! ([`Lidar::surfaces`]), in the same order and precision (no FMA; clamps with the same NaN and
+//! signed-zero results), so the values are the same bits (a test compares the two).
 
 use super::{Lidar, NoiseScratch, TWO_53};
 use crate::cast::CastHit;
@@ -74,14 +74,18 @@ impl Lidar {
                 h[0].incidence_cos,
             );
             let c = _mm256_cvtps_pd(c);
-            // SAFETY (all loads and stores here): chunks of 4 f64s, and one 32-byte `Surface`;
-            // unaligned.
+            // SAFETY (all loads and stores here): chunks of 4 f64s, unaligned.
             let r = unsafe { _mm256_loadu_pd(r.as_ptr()) };
             let surface = |j: usize| {
-                // SAFETY: the index is clamped to the table's last entry.
                 let id = usize::from(h[j].material).min(last);
-                let sf = unsafe { &responses.get_unchecked(id).surface };
-                unsafe { _mm256_loadu_pd((sf as *const super::Surface).cast()) }
+                // SAFETY: `id` is at most the last index of `responses`, which is never empty
+                // (`Lidar::with_materials` appends the neutral response). A `Surface` is four
+                // 8-byte fields, `repr(C)`: read as four f64 lanes, the exponent's bits as they
+                // are.
+                unsafe {
+                    let sf = &responses.get_unchecked(id).surface;
+                    _mm256_loadu_pd((sf as *const super::Surface).cast())
+                }
             };
             let (s0, s1, s2, s3) = (surface(0), surface(1), surface(2), surface(3));
             // Transposed: base, grazing, exponent bits, dark coefficient of the four.
