@@ -560,10 +560,8 @@ fn avx2_passes_give_the_generic_passes_bits_on_any_input() {
                     .collect();
                 let run = |fused: bool| {
                     let mut s = NoiseScratch::default();
-                    for v in [&mut s.range, &mut s.other, &mut s.p_surface, &mut s.p_drop] {
-                        v.resize(n, 0.0);
-                    }
-                    for v in [&mut s.dark, &mut s.sigma] {
+                    let NoiseScratch { range, other, p_surface, p_drop, dark, sigma, .. } = &mut s;
+                    for v in [range, other, p_surface, p_drop, dark, sigma] {
                         v.resize(n, 0.0);
                     }
                     let mut truth = vec![BeamTruth { range_m: 0.0, hit: HitKind::Wall }; n];
