@@ -33,6 +33,17 @@ struct Surface {
     dark: f64,
 }
 
+impl Surface {
+    /// `scale` times the material's dropout probability at incidence `cos`, for an integer
+    /// exponent below `2^STEPS` (the generic pass, and the AVX2 pass's last beams).
+    #[inline(always)]
+    fn probability<const STEPS: u32>(&self, scale: f64, cos: f64) -> f64 {
+        let x = 1.0 - cos.clamp(0.0, 1.0);
+        let g = self.grazing * powi_unrolled::<STEPS>(x, self.exponent_bits);
+        scale * (self.base + g).clamp(0.0, 1.0)
+    }
+}
+
 impl Response {
     fn of(m: &Material, dark_range_gain: f64) -> Self {
         let k = m.dropout_grazing_exponent;
@@ -378,7 +389,7 @@ impl Lidar {
         // The exact range of hit `i` ("nothing" reads +inf whatever the caster wrote), and its
         // truth.
         let mut exact = |i: usize, h: &CastHit| {
-            let r = if matches!(h.label, HitKind::Nothing) { f64::INFINITY } else { h.range_m };
+            let r = exact_range(h);
             if TRUTH {
                 truth[i] = BeamTruth { range_m: r as f32, hit: h.label };
             }
@@ -411,9 +422,7 @@ impl Lidar {
                 macro_rules! pass {
                     ($steps:literal) => {
                         for ((p, &c), sf) in p_surface.iter_mut().zip(cos).zip(surface) {
-                            let x = 1.0 - c.clamp(0.0, 1.0);
-                            let g = sf.grazing * powi_unrolled::<$steps>(x, sf.exponent_bits);
-                            *p = d.scale * (sf.base + g).clamp(0.0, 1.0);
+                            *p = sf.probability::<$steps>(d.scale, c);
                         }
                     };
                 }
@@ -436,7 +445,7 @@ impl Lidar {
             let parts = p_surface.iter().zip(surface).zip(range);
             let out = s.p_drop[..n].iter_mut().zip(&mut s.dark[..n]);
             for ((p, dk), ((&ps, sf), &r)) in out.zip(parts) {
-                *p = (ps + sf.dark * r * r * inv_rmax2) * TWO_53;
+                *p = drop_threshold(ps, sf.dark, r, inv_rmax2);
                 *dk = sf.dark;
             }
         }
@@ -549,7 +558,7 @@ impl Lidar {
                         r += nr.uniform() * (o - r);
                         range[i] = r;
                         if DROP {
-                            p = (p_surface[i] + dark[i] * r * r * inv_rmax2) * TWO_53;
+                            p = drop_threshold(p_surface[i], dark[i], r, inv_rmax2);
                         }
                         sg = sigma.sigma_m(r);
                     }
@@ -633,6 +642,19 @@ impl Lidar {
 
 /// 2^53: a probability times this, compared with a draw's top 53 bits by [`below`].
 const TWO_53: f64 = (1u64 << 53) as f64;
+
+/// The whole dropout probability at range `r`, times 2^53 for [`below`]: the surface's part
+/// `p_surface` plus the dark-range term.
+#[inline(always)]
+fn drop_threshold(p_surface: f64, dark: f64, r: f64, inv_rmax2: f64) -> f64 {
+    (p_surface + dark * r * r * inv_rmax2) * TWO_53
+}
+
+/// The exact range of hit `h`: "nothing" reads `+inf` whatever the caster wrote.
+#[inline(always)]
+fn exact_range(h: &CastHit) -> f64 {
+    if matches!(h.label, HitKind::Nothing) { f64::INFINITY } else { h.range_m }
+}
 
 /// Whether the uniform drawn as `bits` is below `p`, for `scaled = p · 2^53`, with one
 /// multiplication fewer: that uniform ([`NoiseRng::uniform`]) is the integer `bits >> 11` times

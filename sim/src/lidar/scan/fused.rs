@@ -8,7 +8,7 @@
 
 use super::{Lidar, NoiseScratch, TWO_53};
 use crate::cast::CastHit;
-use scanbench_types::{BeamTruth, HitKind};
+use scanbench_types::BeamTruth;
 use std::arch::x86_64::*;
 
 impl Lidar {
@@ -25,7 +25,7 @@ impl Lidar {
         let n = hits.len();
         let truth: &mut [BeamTruth] = if TRUTH { &mut truth[..n] } else { &mut [] };
         for (i, (r, h)) in s.range[..n].iter_mut().zip(hits).enumerate() {
-            let exact = if matches!(h.label, HitKind::Nothing) { f64::INFINITY } else { h.range_m };
+            let exact = super::exact_range(h);
             if TRUTH {
                 truth[i] = BeamTruth { range_m: exact as f32, hit: h.label };
             }
@@ -127,11 +127,9 @@ impl Lidar {
         // The last beams one at a time, as the generic passes do them.
         for i in four..n {
             let sf = &self.response(hits[i].material).surface;
-            let x = 1.0 - (hits[i].incidence_cos as f64).clamp(0.0, 1.0);
-            let g = sf.grazing * super::powi_unrolled::<STEPS>(x, sf.exponent_bits);
-            p_surface[i] = d.scale * (sf.base + g).clamp(0.0, 1.0);
+            p_surface[i] = sf.probability::<STEPS>(d.scale, hits[i].incidence_cos as f64);
             let r = range[i];
-            p_drop[i] = (p_surface[i] + sf.dark * r * r * inv_rmax2) * TWO_53;
+            p_drop[i] = super::drop_threshold(p_surface[i], sf.dark, r, inv_rmax2);
             darks[i] = sf.dark;
             if let Some(sg) = &sigma {
                 sigmas[i] = sg.sigma_m(r);
