@@ -107,6 +107,17 @@ pub struct FastCaster {
     zbuffer: ZBuffer,
 }
 
+/// The first `n` entries of `v`, which grows to hold them but never shrinks: per-scan scratch
+/// whose entries are all written before they are read. Resizing to each scan's count instead
+/// refilled the entries a shorter scan had dropped (about 16 `memset` calls a scan).
+#[inline(always)]
+fn scratch<T: Copy>(v: &mut Vec<T>, n: usize, fill: T) -> &mut [T] {
+    if v.len() < n {
+        v.resize(n, fill);
+    }
+    &mut v[..n]
+}
+
 fn template(label: scanbench_types::HitKind, material: crate::plane::MaterialId) -> CastHit {
     CastHit { range_m: f64::INFINITY, label, material, incidence_cos: 0.0 }
 }

@@ -32,16 +32,17 @@ pub(super) fn atan2(y: f32, x: f32) -> f32 {
 
 /// `atan2` over whole arrays (`out[i] = atan2(y[i], x[i])`), written to vectorise.
 ///
-/// A plain loop over a resized `out`, not `Vec::extend`: LLVM did not inline `extend`'s
-/// `extend_trusted`, so the loop ran outside the caller's AVX2 build, four lanes wide.
+/// A plain loop over scratch, not `Vec::extend`: LLVM did not inline `extend`'s
+/// `extend_trusted`, so the loop ran outside the caller's AVX2 build, four lanes wide. Returns
+/// the `n` results; `out` keeps its longest length (see [`super::scratch`]).
 #[inline(always)]
-pub(super) fn atan2_all(y: &[f32], x: &[f32], out: &mut Vec<f32>) {
+pub(super) fn atan2_all<'a>(y: &[f32], x: &[f32], out: &'a mut Vec<f32>) -> &'a [f32] {
     let n = y.len().min(x.len());
-    out.clear();
-    out.resize(n, 0.0);
+    let out = super::scratch(out, n, 0.0);
     for ((o, &y), &x) in out.iter_mut().zip(&y[..n]).zip(&x[..n]) {
         *o = atan2(y, x);
     }
+    out
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@ use super::CHUNK;
 use super::atan::atan2_all;
 use super::beams::{BeamCache, trunc_clamped};
 use super::kernel::{DiscLanes, SegmentLanes, lane_mask};
-use super::{SceneDiscs, SceneSegments};
+use super::{SceneDiscs, SceneSegments, scratch};
 use crate::cast::CastHit;
 use scanbench_types::Pose2;
 use std::f32::consts::{PI, TAU};
@@ -46,7 +46,8 @@ pub(super) struct Work {
     pub bucket: u32,
 }
 
-/// Visible segments of one scan, struct of arrays (the `atan2` pass vectorises over them).
+/// Visible segments of one scan, struct of arrays (the `atan2` pass vectorises over them): the
+/// first `kept.len()` entries of each (scratch, see [`scratch`]).
 #[derive(Debug, Clone, Default)]
 struct Visible {
     ax: Vec<f32>,
@@ -71,8 +72,10 @@ pub(super) struct Frame {
     /// Indices of the segments that survive culling.
     kept: Vec<u32>,
     segs: Visible,
-    /// Kernel lanes of the visible discs.
+    /// Kernel lanes of the visible discs, the first `disc_count` entries (as in every `disc_`
+    /// column: scratch sized to the scene's discs).
     pub discs: Vec<DiscLanes>,
+    disc_count: usize,
     disc_x: Vec<f32>,
     disc_y: Vec<f32>,
     disc_r: Vec<f32>,
@@ -82,13 +85,14 @@ pub(super) struct Frame {
     disc_resolve: Vec<Resolve>,
     phi_a: Vec<f32>,
     phi_b: Vec<f32>,
-    /// Per primitive: angular interval start, width, distance bound, beam spans.
+    /// Per primitive: angular interval start, width, distance bound (scratch: the first
+    /// `kept.len() + disc_count` entries), beam spans.
     lo: Vec<f32>,
     span: Vec<f32>,
     dmin: Vec<f32>,
     spans: Vec<[f32; 2]>,
     work: Vec<Work>,
-    /// Indices into `work`, front to back.
+    /// Indices into `work`, front to back (scratch: the first `work.len()` entries).
     order: Vec<u32>,
 }
 
@@ -130,13 +134,16 @@ impl Frame {
                     template: segs.template[i],
                 })
             }
-            None => self.disc_resolve.get(id as usize - self.kept.len()).copied(),
+            None => {
+                let discs = &self.disc_resolve[..self.disc_count];
+                discs.get(id as usize - self.kept.len()).copied()
+            }
         }
     }
 
     /// The work list, nearest first.
     pub fn work(&self) -> impl Iterator<Item = Work> + '_ {
-        self.order.iter().map(|&i| self.work[i as usize])
+        self.order[..self.work.len()].iter().map(|&i| self.work[i as usize])
     }
 
     /// Prepares everything for one scan from `sensor_in_world` (finite) up to `max_range_m`
@@ -232,12 +239,12 @@ impl Frame {
         let rotate = move |x: f64, y: f64| (c * x + s * y, c * y - s * x);
         let v = &mut self.segs;
         let n = self.kept.len();
-        for a in [&mut v.ax, &mut v.ay, &mut v.bx, &mut v.by, &mut v.ex, &mut v.ey, &mut v.num] {
-            a.resize(n, 0.0);
-        }
-        v.dmin.resize(n, 0.0);
-        let ends = v.ax.iter_mut().zip(&mut v.ay).zip(v.bx.iter_mut().zip(&mut v.by));
-        let edge = v.ex.iter_mut().zip(&mut v.ey).zip(v.num.iter_mut().zip(&mut v.dmin));
+        let (ax, ay) = (scratch(&mut v.ax, n, 0.0), scratch(&mut v.ay, n, 0.0));
+        let (bx, by) = (scratch(&mut v.bx, n, 0.0), scratch(&mut v.by, n, 0.0));
+        let (ex, ey) = (scratch(&mut v.ex, n, 0.0), scratch(&mut v.ey, n, 0.0));
+        let (num, dmin) = (scratch(&mut v.num, n, 0.0), scratch(&mut v.dmin, n, 0.0));
+        let ends = ax.iter_mut().zip(ay).zip(bx.iter_mut().zip(by));
+        let edge = ex.iter_mut().zip(ey).zip(num.iter_mut().zip(dmin));
         for (&i, (((ax, ay), (bx, by)), ((ex, ey), (num, dmin)))) in
             self.kept.iter().zip(ends.zip(edge))
         {
@@ -277,11 +284,12 @@ impl Frame {
         let lanes = DiscLanes { cx: 0.0, cy: 0.0, r2: 0.0 };
         let resolve =
             Resolve::Disc { cx: 0.0, cy: 0.0, r: 0.0, inv_r: 0.0, template: CastHit::NONE };
-        self.discs.resize(n, lanes);
-        self.disc_inside.resize(n, false);
-        self.disc_resolve.resize(n, resolve);
+        // Scratch sized to the scene's discs (see `scratch`); the first `k` are kept.
+        scratch(&mut self.discs, n, lanes);
+        scratch(&mut self.disc_inside, n, false);
+        scratch(&mut self.disc_resolve, n, resolve);
         for v in self.disc_columns() {
-            v.resize(n, 0.0);
+            scratch(v, n, 0.0);
         }
         let (s, c) = pose.yaw_rad.sin_cos();
         let mut k = 0;
@@ -304,12 +312,7 @@ impl Frame {
             // Kept unless beyond range (or NaN).
             k += usize::from(dmin <= max_range_m);
         }
-        self.discs.truncate(k);
-        self.disc_inside.truncate(k);
-        self.disc_resolve.truncate(k);
-        for v in self.disc_columns() {
-            v.truncate(k);
-        }
+        self.disc_count = k;
     }
 
     /// Beam spans from the polynomial `atan2`, then the work list in front-to-back order.
@@ -317,36 +320,37 @@ impl Frame {
     fn schedule(&mut self, beams: &BeamCache) {
         // Angular interval of every primitive: segments from their endpoints (b is
         // counter-clockwise of a), discs from the centre ± the half-angle they subtend.
-        // Every array is resized, not cleared and pushed onto: its old values are all
-        // overwritten, and there is no capacity check or memset per scan.
-        let (ns, nd) = (self.segs.dmin.len(), self.disc_dmin.len());
-        for v in [&mut self.lo, &mut self.span, &mut self.dmin] {
-            v.resize(ns + nd, 0.0);
-        }
-        let (lo_s, lo_d) = self.lo.split_at_mut(ns);
-        let (span_s, span_d) = self.span.split_at_mut(ns);
-        atan2_all(&self.segs.ay, &self.segs.ax, &mut self.phi_a);
-        atan2_all(&self.segs.by, &self.segs.bx, &mut self.phi_b);
-        for (((lo, span), &a), &b) in lo_s.iter_mut().zip(span_s).zip(&self.phi_a).zip(&self.phi_b)
-        {
+        // Every array is scratch (see `scratch`): its entries are all overwritten, and there
+        // is no capacity check or memset per scan.
+        let (ns, nd) = (self.kept.len(), self.disc_count);
+        let m = ns + nd;
+        let (lo, span) = (scratch(&mut self.lo, m, 0.0), scratch(&mut self.span, m, 0.0));
+        let (lo_s, lo_d) = lo.split_at_mut(ns);
+        let (span_s, span_d) = span.split_at_mut(ns);
+        let v = &self.segs;
+        let phi_a = atan2_all(&v.ay[..ns], &v.ax[..ns], &mut self.phi_a);
+        let phi_b = atan2_all(&v.by[..ns], &v.bx[..ns], &mut self.phi_b);
+        for (((lo, span), &a), &b) in lo_s.iter_mut().zip(span_s).zip(phi_a).zip(phi_b) {
             *lo = a;
             *span = if b < a { b - a + TAU } else { b - a };
         }
-        atan2_all(&self.disc_y, &self.disc_x, &mut self.phi_a);
-        atan2_all(&self.disc_r, &self.disc_tangent, &mut self.phi_b);
-        let halves = self.phi_a.iter().zip(&self.phi_b).zip(&self.disc_inside);
+        let phi_a = atan2_all(&self.disc_y[..nd], &self.disc_x[..nd], &mut self.phi_a);
+        let phi_b = atan2_all(&self.disc_r[..nd], &self.disc_tangent[..nd], &mut self.phi_b);
+        let halves = phi_a.iter().zip(phi_b).zip(&self.disc_inside[..nd]);
         for ((lo, span), ((&centre, &half), &inside)) in lo_d.iter_mut().zip(span_d).zip(halves) {
             (*lo, *span) = if inside { (-PI, TAU) } else { (centre - half, 2.0 * half) };
         }
-        let (dmin_s, dmin_d) = self.dmin.split_at_mut(ns);
-        dmin_s.copy_from_slice(&self.segs.dmin);
-        dmin_d.copy_from_slice(&self.disc_dmin);
-        let spans = beams.beam_spans(&self.lo, &self.span, &mut self.spans);
-        let far = self.dmin.iter().fold(0.0f32, |m, &d| if d > m { d } else { m });
+        let dmin = scratch(&mut self.dmin, m, 0.0);
+        let (dmin_s, dmin_d) = dmin.split_at_mut(ns);
+        dmin_s.copy_from_slice(&self.segs.dmin[..ns]);
+        dmin_d.copy_from_slice(&self.disc_dmin[..nd]);
+        let (lo, span, dmin) = (&self.lo[..m], &self.span[..m], &self.dmin[..m]);
+        let spans = beams.beam_spans(lo, span, &mut self.spans);
+        let far = dmin.iter().fold(0.0f32, |m, &d| if d > m { d } else { m });
         let scale = if far > 0.0 && far.is_finite() { BUCKETS as f32 / far } else { 0.0 };
         self.work.clear();
         let work = &mut self.work;
-        for (id, (&interval, &dmin)) in self.spans.iter().zip(&self.dmin).enumerate() {
+        for (id, (&interval, &dmin)) in self.spans.iter().zip(dmin).enumerate() {
             let bucket = trunc_clamped(dmin * scale, (BUCKETS - 1) as f32) as u32;
             spans.ranges(interval, |first, last| {
                 let (first_chunk, last_chunk) =
@@ -385,7 +389,7 @@ impl Frame {
             (*c0, *c1) = (total, total + counts.0);
             total += counts.0 + counts.1;
         }
-        self.order.resize(n, 0);
+        scratch(&mut self.order, n, 0);
         for (i, (a, b)) in first.iter().zip(second).enumerate() {
             let slot = &mut start[0][a.bucket as usize];
             self.order[*slot as usize] = i as u32;
