@@ -107,6 +107,8 @@ impl BeamCache {
     /// first beam: `[x0, x1]` with `0 <= x0 < turn` ([`BeamSpans::turn`]), so the beams it
     /// holds are those with index in `[x0, x1]` or `[x0 - turn, x1 - turn]`. `[-inf, +inf]`
     /// (every beam) for an irregular table or an interval that is not finite. Branch-free.
+    /// Written to the first `n` entries of `out` (scratch, see [`super::scratch`]), `n` the
+    /// shorter input's length.
     #[inline(always)]
     pub fn beam_spans(
         &self,
@@ -114,18 +116,17 @@ impl BeamCache {
         span_rad: &[f32],
         out: &mut Vec<[f32; 2]>,
     ) -> BeamSpans {
-        out.clear();
         let all = [f32::NEG_INFINITY, f32::INFINITY];
         let last = self.len() as i32 - 1;
+        let n = lo_rad.len().min(span_rad.len());
+        let out = super::scratch(out, n, all);
         let Some(Layout::Uniform { angle_min_rad, increment_rad, .. }) = self.layout else {
-            out.extend(lo_rad.iter().map(|_| all));
+            out.fill(all);
             return BeamSpans { last, turn: f32::INFINITY };
         };
         let inv_inc = 1.0 / increment_rad;
-        // A plain loop over a resized `out`, not `Vec::extend`, whose `fold` LLVM did not
-        // inline into the caster's AVX2 build.
-        let n = lo_rad.len().min(span_rad.len());
-        out.resize(n, all);
+        // A plain loop over scratch, not `Vec::extend`, whose `fold` LLVM did not inline into
+        // the caster's AVX2 build.
         for ((o, &lo), &span) in out.iter_mut().zip(&lo_rad[..n]).zip(&span_rad[..n]) {
             let start = wrap_turn(lo - angle_min_rad - HINT_PAD_RAD);
             let width = span + 2.0 * HINT_PAD_RAD;

@@ -85,8 +85,8 @@ pub(super) struct Frame {
     disc_resolve: Vec<Resolve>,
     phi_a: Vec<f32>,
     phi_b: Vec<f32>,
-    /// Per primitive: angular interval start, width, distance bound (scratch: the first
-    /// `kept.len() + disc_count` entries), beam spans.
+    /// Per primitive: angular interval start, width, distance bound, beam spans (scratch: the
+    /// first `kept.len() + disc_count` entries).
     lo: Vec<f32>,
     span: Vec<f32>,
     dmin: Vec<f32>,
@@ -350,7 +350,7 @@ impl Frame {
         let scale = if far > 0.0 && far.is_finite() { BUCKETS as f32 / far } else { 0.0 };
         self.work.clear();
         let work = &mut self.work;
-        for (id, (&interval, &dmin)) in self.spans.iter().zip(dmin).enumerate() {
+        for (id, (&interval, &dmin)) in self.spans[..m].iter().zip(dmin).enumerate() {
             let bucket = trunc_clamped(dmin * scale, (BUCKETS - 1) as f32) as u32;
             spans.ranges(interval, |first, last| {
                 let (first_chunk, last_chunk) =
