@@ -99,7 +99,9 @@ pub struct NoiseScratch {
     range: Vec<f64>,
     /// The reading before quantisation and limits.
     reading: Vec<f64>,
-    /// Mixed pixels: the neighbour's range where the beam sits on a depth edge, else NaN.
+    /// Mixed pixels: the neighbour's range where the beam sits on a depth edge, `+inf` where the
+    /// beam has no finite exact range, else NaN. With mixing on, the draw loop's common path
+    /// (a return off the edges) so tests one value, not two.
     other: Vec<f64>,
     /// Dropouts: the material's part of the probability, and the whole probability at the
     /// exact range times 2^53 (see [`below`]).
@@ -468,7 +470,13 @@ impl Lidar {
                 let jump = |o: f64| if o.is_finite() { (o - r).abs() } else { 0.0 };
                 let (jl, jr) = (jump(left), jump(right));
                 let (o, j) = if jl >= jr { (left, jl) } else { (right, jr) };
-                if r.is_finite() & (j > mp.min_jump_m) { o } else { f64::NAN }
+                if !r.is_finite() {
+                    f64::INFINITY
+                } else if j > mp.min_jump_m {
+                    o
+                } else {
+                    f64::NAN
+                }
             };
             // The first and last beams have "no return" beyond them; the loop over the others
             // has no edge cases (vectorises).
@@ -545,23 +553,24 @@ impl Lidar {
             let mut declined = None;
             while i < n {
                 let mut r = range[i];
-                if !r.is_finite() {
+                // No return: `+inf` whatever the range was. With mixing on, `other` says so
+                // (`NoiseScratch::other`), and a beam off the edges tests nothing else.
+                let o = if MIX { other[i] } else { f64::NAN };
+                let no_return = if MIX { o == f64::INFINITY } else { !r.is_finite() };
+                if no_return {
                     reading[i] = f64::INFINITY;
                     i += 1;
                     continue;
                 }
                 // The dropout probability and σ at the exact range, redone where it mixes.
                 let (mut p, mut sg) = (p_drop[i], sigmas[i]);
-                if MIX {
-                    let o = other[i];
-                    if !o.is_nan() && below(nr.next(), mix_probability) {
-                        r += nr.uniform() * (o - r);
-                        range[i] = r;
-                        if DROP {
-                            p = drop_threshold(p_surface[i], dark[i], r, inv_rmax2);
-                        }
-                        sg = sigma.sigma_m(r);
+                if MIX && !o.is_nan() && below(nr.next(), mix_probability) {
+                    r += nr.uniform() * (o - r);
+                    range[i] = r;
+                    if DROP {
+                        p = drop_threshold(p_surface[i], dark[i], r, inv_rmax2);
                     }
+                    sg = sigma.sigma_m(r);
                 }
                 if DROP && below(nr.next(), p) {
                     let nan = nan_fraction > 0.0 && nr.uniform() < nan_fraction;
