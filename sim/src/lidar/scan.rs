@@ -272,7 +272,7 @@ impl Lidar {
     /// in the same order as the one-beam-at-a-time model of [`super::noise`]: mixing (one draw
     /// on a depth edge, a second when it mixes), dropout (one, a second for `NaN` when
     /// `nan_fraction > 0`), Gaussian noise (when the reading survived). The draw loop runs at
-    /// about 3.5 instructions a cycle (about 69 a beam, about 24 of them the two draws); it has
+    /// about 3.5 instructions a cycle (about 65 a beam, 22 of them the two draws); it has
     /// no call on its common path and inlines the first step of `rand_distr`'s ziggurat.
     /// Generating the stream ahead, even four lanes at a time in AVX2, did not make it faster
     /// (`results/perf/raycast.md`, sessions 13 and 21).
@@ -470,13 +470,8 @@ impl Lidar {
                 let jump = |o: f64| if o.is_finite() { (o - r).abs() } else { 0.0 };
                 let (jl, jr) = (jump(left), jump(right));
                 let (o, j) = if jl >= jr { (left, jl) } else { (right, jr) };
-                if !r.is_finite() {
-                    f64::INFINITY
-                } else if j > mp.min_jump_m {
-                    o
-                } else {
-                    f64::NAN
-                }
+                let on_edge = if j > mp.min_jump_m { o } else { f64::NAN };
+                if r.is_finite() { on_edge } else { f64::INFINITY }
             };
             // The first and last beams have "no return" beyond them; the loop over the others
             // has no edge cases (vectorises).
