@@ -99,9 +99,7 @@ pub struct NoiseScratch {
     range: Vec<f64>,
     /// The reading before quantisation and limits.
     reading: Vec<f64>,
-    /// Mixed pixels: the neighbour's range where the beam sits on a depth edge, `+inf` where the
-    /// beam has no finite exact range, else NaN. With mixing on, the draw loop's common path
-    /// (a return off the edges) so tests one value, not two.
+    /// Mixed pixels: the neighbour's range where the beam sits on a depth edge, else NaN.
     other: Vec<f64>,
     /// Dropouts: the material's part of the probability, and the whole probability at the
     /// exact range times 2^53 (see [`below`]).
@@ -272,7 +270,7 @@ impl Lidar {
     /// in the same order as the one-beam-at-a-time model of [`super::noise`]: mixing (one draw
     /// on a depth edge, a second when it mixes), dropout (one, a second for `NaN` when
     /// `nan_fraction > 0`), Gaussian noise (when the reading survived). The draw loop runs at
-    /// about 3.5 instructions a cycle (about 65 a beam, 22 of them the two draws); it has
+    /// about 3.5 instructions a cycle (about 69 a beam, about 24 of them the two draws); it has
     /// no call on its common path and inlines the first step of `rand_distr`'s ziggurat.
     /// Generating the stream ahead, even four lanes at a time in AVX2, did not make it faster
     /// (`results/perf/raycast.md`, sessions 13 and 21).
@@ -470,8 +468,7 @@ impl Lidar {
                 let jump = |o: f64| if o.is_finite() { (o - r).abs() } else { 0.0 };
                 let (jl, jr) = (jump(left), jump(right));
                 let (o, j) = if jl >= jr { (left, jl) } else { (right, jr) };
-                let on_edge = if j > mp.min_jump_m { o } else { f64::NAN };
-                if r.is_finite() { on_edge } else { f64::INFINITY }
+                if r.is_finite() & (j > mp.min_jump_m) { o } else { f64::NAN }
             };
             // The first and last beams have "no return" beyond them; the loop over the others
             // has no edge cases (vectorises).
@@ -548,24 +545,23 @@ impl Lidar {
             let mut declined = None;
             while i < n {
                 let mut r = range[i];
-                // No return: `+inf` whatever the range was. With mixing on, `other` says so
-                // (`NoiseScratch::other`), and a beam off the edges tests nothing else.
-                let o = if MIX { other[i] } else { f64::NAN };
-                let no_return = if MIX { o == f64::INFINITY } else { !r.is_finite() };
-                if no_return {
+                if !r.is_finite() {
                     reading[i] = f64::INFINITY;
                     i += 1;
                     continue;
                 }
                 // The dropout probability and σ at the exact range, redone where it mixes.
                 let (mut p, mut sg) = (p_drop[i], sigmas[i]);
-                if MIX && !o.is_nan() && below(nr.next(), mix_probability) {
-                    r += nr.uniform() * (o - r);
-                    range[i] = r;
-                    if DROP {
-                        p = drop_threshold(p_surface[i], dark[i], r, inv_rmax2);
+                if MIX {
+                    let o = other[i];
+                    if !o.is_nan() && below(nr.next(), mix_probability) {
+                        r += nr.uniform() * (o - r);
+                        range[i] = r;
+                        if DROP {
+                            p = drop_threshold(p_surface[i], dark[i], r, inv_rmax2);
+                        }
+                        sg = sigma.sigma_m(r);
                     }
-                    sg = sigma.sigma_m(r);
                 }
                 if DROP && below(nr.next(), p) {
                     let nan = nan_fraction > 0.0 && nr.uniform() < nan_fraction;
